@@ -1,0 +1,47 @@
+cmake_minimum_required(VERSION 3.18)
+project(egrctl LANGUAGES C)
+
+set(CMAKE_C_STANDARD 99)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+set(CMAKE_C_FLAGS_RELEASE "-O2")
+
+# Plant (double is fine here)
+add_library(egr_plant STATIC plant/src/egr_plant.c)
+target_include_directories(egr_plant PUBLIC plant/include)
+target_compile_options(egr_plant PRIVATE -Wall -Wextra -Werror)
+target_link_libraries(egr_plant PUBLIC m)
+
+set(EGR_API_HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/plant/include/egr_plant.h)
+set(EGR_API_INCLUDES -I ${CMAKE_CURRENT_SOURCE_DIR}/plant/include)
+set(EGR_NATIVE_LIBS egr_plant)
+
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/firmware/CMakeLists.txt AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sil/src/egr_sil.c)
+  add_subdirectory(firmware)
+  add_library(egr_sil STATIC sil/src/egr_sil.c)
+  target_include_directories(egr_sil PUBLIC sil/include)
+  target_compile_options(egr_sil PRIVATE -Wall -Wextra -Werror)
+  target_link_libraries(egr_sil PUBLIC egr_plant egrfw)
+  file(GLOB EGRFW_HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/firmware/include/egrfw/*.h)
+  list(APPEND EGR_API_HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/sil/include/egr_sil.h)
+  list(APPEND EGR_API_INCLUDES -I ${CMAKE_CURRENT_SOURCE_DIR}/firmware/include)
+  set(EGR_NATIVE_LIBS egr_sil)
+endif()
+
+if(SKBUILD)
+  find_package(Python COMPONENTS Interpreter Development.Module REQUIRED)
+  set(GEN ${CMAKE_CURRENT_BINARY_DIR}/_native.c)
+  add_custom_command(
+    OUTPUT ${GEN}
+    COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cmake/cffi_gen.py ${GEN} ${EGR_API_INCLUDES} ${EGR_API_HEADERS}
+    DEPENDS ${EGR_API_HEADERS} ${EGRFW_HEADERS} ${CMAKE_CURRENT_SOURCE_DIR}/cmake/cffi_gen.py
+    VERBATIM)
+  python_add_library(_native MODULE ${GEN} WITH_SOABI)
+  target_link_libraries(_native PRIVATE ${EGR_NATIVE_LIBS})
+  install(TARGETS _native DESTINATION egrctl)
+endif()
+if(SKBUILD)
+  install(DIRECTORY valves/ DESTINATION egrctl/data FILES_MATCHING PATTERN "*.toml")
+endif()

@@ -1,0 +1,95 @@
+/* egrfw/ctrl.h - top-level valve controller, stepped at 20 kHz.
+ *
+ * Each egrfw_ctrl_step():
+ *   1. converts the position ADC to % (adc_at_0pct -> 0 %, adc_at_100pct -> 100 %),
+ *   2. runs the supervisor (sensor range latch, safe-state decision),
+ *   3. on every pos_divider-th tick (the first step included) runs the selected
+ *      position controller; its fresh i_ref is used in the same tick,
+ *   4. runs the current loop and writes duty/enable.
+ * All telemetry is plain fields of egrfw_ctrl_t (pos_pct, setpoint_pct,
+ * i_ref_A, duty, flags, mode, ki_eff, in_band, ...).
+ */
+#ifndef EGRFW_CTRL_H
+#define EGRFW_CTRL_H
+
+#include <stdint.h>
+#include "egrfw/types.h"
+#include "egrfw/current_loop.h"
+#include "egrfw/cascade.h"
+#include "egrfw/proposed.h"
+#include "egrfw/supervisor.h"
+
+/* Modes (egrfw_ctrl_cfg_t.mode / egrfw_ctrl_t.mode). */
+#define EGRFW_MODE_OFF 0
+#define EGRFW_MODE_CURRENT 1
+#define EGRFW_MODE_CONVENTIONAL 2
+#define EGRFW_MODE_PROPOSED 3
+#define EGRFW_MODE_PRECISION 4
+#define EGRFW_MODE_COUNT 4
+
+/* egrfw_ctrl_init() return codes (besides EGRFW_OK / EGRFW_ERR_PARAM). */
+#define EGRFW_ERR_CURRENT_LOOP 2
+#define EGRFW_ERR_CASCADE 3
+#define EGRFW_ERR_PROPOSED 4
+#define EGRFW_ERR_TIMING 5
+#define EGRFW_ERR_MODE 6
+
+typedef struct {
+    uint8_t mode;                 /* EGRFW_MODE_*; PRECISION (4) reserved, rejected for now */
+    uint16_t adc_at_0pct;         /* 12 on the default valve */
+    uint16_t adc_at_100pct;       /* 1012 on the default valve */
+    uint16_t adc_valid_min;       /* below -> latched sensor fault */
+    uint16_t adc_valid_max;       /* above -> latched sensor fault */
+    uint8_t pos_divider;          /* position task every N-th tick (10: 2 kHz) */
+    float setpoint_min_pct;       /* 0 */
+    float setpoint_max_pct;       /* 100 */
+    egrfw_current_loop_cfg_t current_loop;
+    egrfw_cascade_cfg_t cascade;
+    egrfw_proposed_cfg_t proposed;
+} egrfw_ctrl_cfg_t;
+
+typedef struct {
+    egrfw_ctrl_cfg_t cfg;         /* copy of the configuration */
+    egrfw_supervisor_t sup;
+    egrfw_current_loop_t cl;
+    egrfw_cascade_t cas;
+    egrfw_proposed_t prop;
+    float pct_per_count;          /* ADC scaling */
+    /* telemetry */
+    float pos_pct;                /* measured position, % */
+    float setpoint_pct;           /* active (clamped) setpoint, % */
+    float i_ref_ext_A;            /* external current reference (mode CURRENT) */
+    float i_ref_pos_A;            /* last output of the position controller, A */
+    float i_ref_A;                /* current reference fed to the current loop (limited), A */
+    float duty;                   /* last duty */
+    float ki_eff;                 /* proposed controller's effective Ki */
+    uint32_t flags;               /* EGRFW_FLAG_* bits */
+    uint32_t tick;                /* 20 kHz steps since reset */
+    uint32_t pos_task_count;      /* position-task executions since reset */
+    uint8_t mode;                 /* active mode */
+    uint8_t enable;               /* last bridge enable */
+    uint8_t in_band;              /* proposed controller's in-band flag */
+    uint8_t div_count;            /* position-task divider counter */
+} egrfw_ctrl_t;
+
+/* Fills cfg with the defaults for the default valve (proposed mode, Kp 3 A/%,
+ * Ki 5 A/(% s), 500 Hz current loop for R 0.1 ohm / L 0.1 mH, no feed-forward). */
+void egrfw_ctrl_cfg_default(egrfw_ctrl_cfg_t *cfg);
+/* Returns EGRFW_OK or an EGRFW_ERR_* code; the instance is unusable on error. */
+int egrfw_ctrl_init(egrfw_ctrl_t *c, const egrfw_ctrl_cfg_t *cfg);
+/* Back to the state just after init (mode from cfg, setpoint clamp(0), flags 0). */
+void egrfw_ctrl_reset(egrfw_ctrl_t *c);
+/* Changes the mode at run time (controllers reset). Returns EGRFW_OK or EGRFW_ERR_MODE. */
+int egrfw_ctrl_set_mode(egrfw_ctrl_t *c, uint8_t mode);
+/* NaN/inf: previous setpoint kept, EGRFW_FLAG_SETPOINT_INVALID set.
+ * Out of [setpoint_min, setpoint_max]: clamped, EGRFW_FLAG_SETPOINT_CLAMPED set. */
+void egrfw_ctrl_set_setpoint(egrfw_ctrl_t *c, float pct);
+/* Mode CURRENT reference. NaN/inf rejected (EGRFW_FLAG_CURRENT_REF_INVALID);
+ * |A| > i_max clamped (EGRFW_FLAG_CURRENT_REF_CLAMPED). */
+void egrfw_ctrl_set_current_ref(egrfw_ctrl_t *c, float amps);
+/* Clears event flags; the latched POS_SENSOR_FAULT is only cleared by reset. */
+void egrfw_ctrl_clear_flags(egrfw_ctrl_t *c, uint32_t mask);
+/* The 20 kHz step. */
+void egrfw_ctrl_step(egrfw_ctrl_t *c, const egrfw_inputs_t *in, egrfw_outputs_t *out);
+
+#endif /* EGRFW_CTRL_H */

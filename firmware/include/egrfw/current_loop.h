@@ -1,0 +1,36 @@
+/* egrfw/current_loop.h - 20 kHz armature current loop, i_ref -> duty.
+ *
+ * |i_ref| is limited to i_max_A; a PI computes the bridge voltage (anti-windup
+ * on +-vbat), which is divided by the measured battery voltage (guarded by
+ * vbat_min_V) so the loop gain does not depend on the supply (9..16 V).
+ * Pole-zero-cancelling tuning: kp = L*wc, ki = R*wc (computed off-target).
+ */
+#ifndef EGRFW_CURRENT_LOOP_H
+#define EGRFW_CURRENT_LOOP_H
+
+#include <stdint.h>
+#include "egrfw/types.h"
+#include "egrfw/pi.h"
+
+typedef struct {
+    float kp_V_per_A;    /* proportional gain, V/A */
+    float ki_V_per_As;   /* integral gain, V/(A s) */
+    float ts_s;          /* sample time, s (50e-6) */
+    float i_max_A;       /* current reference limit, A (> 0) */
+    float vbat_min_V;    /* battery voltage floor used for the division, V (> 0) */
+} egrfw_current_loop_cfg_t;
+
+typedef struct {
+    egrfw_current_loop_cfg_t cfg;
+    egrfw_pi_t pi;       /* voltage PI */
+    float i_ref_A;       /* limited current reference of the last step */
+    float v_cmd_V;       /* commanded bridge voltage of the last step */
+    float duty;          /* last duty in [-1, 1] */
+} egrfw_current_loop_t;
+
+int egrfw_current_loop_init(egrfw_current_loop_t *cl, const egrfw_current_loop_cfg_t *cfg);
+void egrfw_current_loop_reset(egrfw_current_loop_t *cl);
+/* Returns the duty in [-1, 1]. */
+float egrfw_current_loop_step(egrfw_current_loop_t *cl, float i_ref_A, float i_meas_A, float vbat_V);
+
+#endif /* EGRFW_CURRENT_LOOP_H */

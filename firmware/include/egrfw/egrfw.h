@@ -1,0 +1,14 @@
+/* egrfw/egrfw.h - umbrella header of the egrctl firmware library. */
+#ifndef EGRFW_EGRFW_H
+#define EGRFW_EGRFW_H
+
+#include "egrfw/types.h"
+#include "egrfw/pi.h"
+#include "egrfw/table.h"
+#include "egrfw/current_loop.h"
+#include "egrfw/cascade.h"
+#include "egrfw/proposed.h"
+#include "egrfw/supervisor.h"
+#include "egrfw/ctrl.h"
+
+#endif /* EGRFW_EGRFW_H */

@@ -1,0 +1,43 @@
+#include "egrfw/current_loop.h"
+#include "egrfw_util.h"
+
+int egrfw_current_loop_init(egrfw_current_loop_t *cl, const egrfw_current_loop_cfg_t *cfg)
+{
+    egrfw_pi_cfg_t pc;
+    if (!egrfw_isfinite(cfg->i_max_A) || !egrfw_isfinite(cfg->vbat_min_V) ||
+        !(cfg->i_max_A > 0.0f) || !(cfg->vbat_min_V > 0.0f)) {
+        return EGRFW_ERR_PARAM;
+    }
+    pc.kp = cfg->kp_V_per_A;
+    pc.ki = cfg->ki_V_per_As;
+    pc.ts = cfg->ts_s;
+    pc.out_min = -cfg->vbat_min_V;  /* actual limits are +-vbat per step */
+    pc.out_max = cfg->vbat_min_V;
+    if (egrfw_pi_init(&cl->pi, &pc) != EGRFW_OK) {
+        return EGRFW_ERR_PARAM;
+    }
+    cl->cfg = *cfg;
+    egrfw_current_loop_reset(cl);
+    return EGRFW_OK;
+}
+
+void egrfw_current_loop_reset(egrfw_current_loop_t *cl)
+{
+    egrfw_pi_reset(&cl->pi);
+    cl->i_ref_A = 0.0f;
+    cl->v_cmd_V = 0.0f;
+    cl->duty = 0.0f;
+}
+
+float egrfw_current_loop_step(egrfw_current_loop_t *cl, float i_ref_A, float i_meas_A, float vbat_V)
+{
+    const float vb = egrfw_maxf(vbat_V, cl->cfg.vbat_min_V);  /* NaN vbat -> vbat_min */
+    const float i_ref = egrfw_clampf(i_ref_A, -cl->cfg.i_max_A, cl->cfg.i_max_A);
+    const float v = egrfw_pi_step_ex(&cl->pi, i_ref - i_meas_A, cl->cfg.ki_V_per_As, -vb, vb);
+    const float duty = egrfw_clampf(v / vb, -1.0f, 1.0f);
+
+    cl->i_ref_A = i_ref;
+    cl->v_cmd_V = v;
+    cl->duty = duty;
+    return duty;
+}

@@ -1,0 +1,35 @@
+/* Internal helpers (not part of the public API, not parsed by cffi). */
+#ifndef EGRFW_UTIL_H
+#define EGRFW_UTIL_H
+
+#include <stdint.h>
+
+/* 1 if x is neither NaN nor +-inf (no libm needed). */
+static inline uint8_t egrfw_isfinite(float x)
+{
+    float d = x - x;  /* NaN for NaN and inf, 0 otherwise */
+    return (uint8_t)(d == d);
+}
+
+static inline float egrfw_clampf(float x, float lo, float hi)
+{
+    if (x > hi) {
+        return hi;
+    }
+    if (x < lo) {
+        return lo;
+    }
+    return x;
+}
+
+static inline float egrfw_absf(float x)
+{
+    return (x < 0.0f) ? -x : x;
+}
+
+static inline float egrfw_maxf(float a, float b)
+{
+    return (a > b) ? a : b;
+}
+
+#endif /* EGRFW_UTIL_H */

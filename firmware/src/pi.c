@@ -1,0 +1,51 @@
+#include "egrfw/pi.h"
+#include "egrfw_util.h"
+
+int egrfw_pi_init(egrfw_pi_t *pi, const egrfw_pi_cfg_t *cfg)
+{
+    if (!egrfw_isfinite(cfg->kp) || !egrfw_isfinite(cfg->ki) || !egrfw_isfinite(cfg->ts) ||
+        !egrfw_isfinite(cfg->out_min) || !egrfw_isfinite(cfg->out_max) ||
+        !(cfg->ts > 0.0f) || !(cfg->out_min < cfg->out_max)) {
+        return EGRFW_ERR_PARAM;
+    }
+    pi->cfg = *cfg;
+    egrfw_pi_reset(pi);
+    return EGRFW_OK;
+}
+
+void egrfw_pi_reset(egrfw_pi_t *pi)
+{
+    pi->integ = 0.0f;
+    pi->u = 0.0f;
+    pi->saturated = 0u;
+}
+
+float egrfw_pi_step_ex(egrfw_pi_t *pi, float e, float ki, float out_min, float out_max)
+{
+    const float p = pi->cfg.kp * e;
+    float integ = pi->integ;
+    float u;
+
+    if (ki != 0.0f) {
+        const float cand = integ + ki * pi->cfg.ts * e;
+        const float u_cand = p + cand;
+        /* conditional integration: do not integrate further into saturation */
+        if (!((u_cand > out_max && e > 0.0f) || (u_cand < out_min && e < 0.0f))) {
+            integ = cand;
+        }
+        /* the integrator alone never exceeds the output range */
+        integ = egrfw_clampf(integ, out_min, out_max);
+        pi->integ = integ;
+    }
+    /* ki == 0: integrator frozen */
+    u = p + integ;
+    pi->saturated = (uint8_t)((u > out_max) || (u < out_min));
+    u = egrfw_clampf(u, out_min, out_max);
+    pi->u = u;
+    return u;
+}
+
+float egrfw_pi_step(egrfw_pi_t *pi, float e)
+{
+    return egrfw_pi_step_ex(pi, e, pi->cfg.ki, pi->cfg.out_min, pi->cfg.out_max);
+}

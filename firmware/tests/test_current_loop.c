@@ -1,0 +1,87 @@
+#include "test_util.h"
+#include "egrfw/current_loop.h"
+
+static egrfw_current_loop_cfg_t cfg_default(void)
+{
+    egrfw_current_loop_cfg_t c;
+    c.kp_V_per_A = 0.314159f;
+    c.ki_V_per_As = 314.159f;
+    c.ts_s = 50.0e-6f;
+    c.i_max_A = 20.0f;
+    c.vbat_min_V = 6.0f;
+    return c;
+}
+
+static void test_cl_vbat_compensation(void **state)
+{
+    egrfw_current_loop_t a;
+    egrfw_current_loop_t b;
+    egrfw_current_loop_cfg_t c = cfg_default();
+    int k;
+    (void)state;
+    assert_int_equal(egrfw_current_loop_init(&a, &c), EGRFW_OK);
+    assert_int_equal(egrfw_current_loop_init(&b, &c), EGRFW_OK);
+    for (k = 0; k < 5; k++) {
+        const float da = egrfw_current_loop_step(&a, 5.0f, 0.0f, 9.0f);
+        const float db = egrfw_current_loop_step(&b, 5.0f, 0.0f, 16.0f);
+        /* same voltage at 9 V and 16 V */
+        ASSERT_NEAR(a.v_cmd_V, b.v_cmd_V, 1e-6f);
+        assert_true(a.v_cmd_V > 0.0f);
+        /* duty scales with 1/vbat */
+        ASSERT_NEAR(da * 9.0f, db * 16.0f, 1e-5f);
+        ASSERT_NEAR(da, a.v_cmd_V / 9.0f, 1e-6f);
+    }
+    /* first step: v = kp*e + ki*ts*e */
+    egrfw_current_loop_reset(&a);
+    (void)egrfw_current_loop_step(&a, 5.0f, 0.0f, 12.0f);
+    ASSERT_NEAR(a.v_cmd_V, 5.0f * (0.314159f + 314.159f * 50.0e-6f), 1e-5f);
+}
+
+static void test_cl_current_limit(void **state)
+{
+    egrfw_current_loop_t a;
+    egrfw_current_loop_t b;
+    egrfw_current_loop_cfg_t c = cfg_default();
+    (void)state;
+    assert_int_equal(egrfw_current_loop_init(&a, &c), EGRFW_OK);
+    assert_int_equal(egrfw_current_loop_init(&b, &c), EGRFW_OK);
+    (void)egrfw_current_loop_step(&a, 100.0f, 19.0f, 12.0f);
+    (void)egrfw_current_loop_step(&b, 20.0f, 19.0f, 12.0f);
+    ASSERT_NEAR(a.i_ref_A, 20.0f, 0.0f);
+    ASSERT_NEAR(a.v_cmd_V, b.v_cmd_V, 1e-6f);
+    (void)egrfw_current_loop_step(&a, -100.0f, 0.0f, 12.0f);
+    ASSERT_NEAR(a.i_ref_A, -20.0f, 0.0f);
+}
+
+static void test_cl_duty_and_voltage_limits(void **state)
+{
+    egrfw_current_loop_t a;
+    egrfw_current_loop_cfg_t c = cfg_default();
+    int k;
+    float d = 0.0f;
+    (void)state;
+    assert_int_equal(egrfw_current_loop_init(&a, &c), EGRFW_OK);
+    for (k = 0; k < 2000; k++) {
+        d = egrfw_current_loop_step(&a, 20.0f, 0.0f, 12.0f);
+    }
+    ASSERT_NEAR(d, 1.0f, 0.0f);
+    assert_true(a.pi.integ <= 12.0f);
+    /* anti-windup on the voltage limit: a reversal leaves saturation at once */
+    d = egrfw_current_loop_step(&a, 0.0f, 20.0f, 12.0f);
+    assert_true(d < 1.0f);
+    /* vbat below vbat_min: division by vbat_min, duty still clamped */
+    egrfw_current_loop_reset(&a);
+    d = egrfw_current_loop_step(&a, 1.0f, 0.0f, 1.0f);
+    ASSERT_NEAR(d, a.v_cmd_V / 6.0f, 1e-6f);
+    assert_true(d <= 1.0f && d >= -1.0f);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_cl_vbat_compensation),
+        cmocka_unit_test(test_cl_current_limit),
+        cmocka_unit_test(test_cl_duty_and_voltage_limits),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

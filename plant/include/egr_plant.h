@@ -1,0 +1,138 @@
+/* Valve plant: DC motor, H-bridge, gear, crank, return spring, stick-slip
+ * friction and sensors. MuJoCo-style split: egr_plant_model_t is constant
+ * after egr_plant_model_init(), egr_plant_state_t is everything that changes.
+ *
+ * This header is also the cffi cdef of the Python extension: the build strips
+ * every preprocessor line except "#define NAME <integer>", so keep it plain C
+ * declarations. Parameter field names are the TOML keys (units in the name).
+ */
+#ifndef EGR_PLANT_H
+#define EGR_PLANT_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#define EGR_FRICTION_KARNOPP 0
+#define EGR_FRICTION_LUGRE 1
+
+#define EGR_PLANT_OK 0
+#define EGR_PLANT_EINVAL 1
+
+#define EGR_NORMAL_TABLE_N 1024
+
+/* Valve parameters, exactly the TOML keys. */
+typedef struct {
+    double vbat_V;
+    double kt_Nm_per_A;
+    double R_ohm;
+    double L_H;
+    double J_kgm2;
+    double gear_ratio;
+    double crank_radius_mm;
+    double crank_angle0_deg;
+    double travel_deg;
+    double Ts_Nm;
+    double Tc_Nm;
+    double ws_rpm;
+    double B_Nm_s_per_rad;
+    int32_t friction_model;
+    double lugre_sigma0_Nm_per_rad;
+    double lugre_sigma1_Nm_s_per_rad;
+    double spring_stiffness_N_per_mm;
+    double spring_preload_mm;
+    double spring_coulomb_Nm;
+    double pos_lag_s;
+    int32_t pos_adc_bits;
+    int32_t pos_adc_at_0pct;
+    int32_t pos_adc_at_100pct;
+    double current_noise_A;
+    double current_offset_A;
+    double speed_lag_s;
+} egr_plant_params_t;
+
+/* Constant model: the parameters in SI plus everything derived once. */
+typedef struct {
+    egr_plant_params_t p;
+    double period_s;        /* control period (voltage held over it) */
+    int32_t substeps;
+    double h;               /* sub-step */
+    double ke;              /* V s/rad, = kt */
+    double r_m, x0_m, k_N_per_m, thL0, theta_max, lift_m;
+    double spring_gain;     /* r k / n */
+    double ws_radps, ws_cut;/* Stribeck scale and |w| beyond which exp() < 1e-16 */
+    double Ad[3][3], Bd[3][2]; /* exact ZOH of [i, w, theta] with inputs [v, T] */
+    double ai, bi;          /* stuck current update: i' = ai i + bi v */
+    double pos_beta, speed_beta; /* per-period first-order lag factors */
+    double adc_max;
+    double normal_table[EGR_NORMAL_TABLE_N + 1];
+} egr_plant_model_t;
+
+/* Mutable state. */
+typedef struct {
+    double t;
+    double i, w, theta;
+    int32_t stuck;          /* 1: speed exactly 0, friction holds */
+    int32_t dir;            /* slip direction when w == 0 and not stuck */
+    double s_phi, c_phi;    /* sin/cos of the crank angle, kept in step with theta */
+    double spring_el;       /* elastic spring torque at theta (N m) */
+    double cap;             /* static friction capacity at theta (N m) */
+    double friction_Nm;     /* last gear friction torque (whole static reaction while stuck) */
+    double spring_Nm;       /* last spring torque incl. its Coulomb part */
+    double z;               /* LuGre bristle deflection */
+    double pos_filt_pct;    /* position sensor lag state */
+    double speed_filt;      /* bench speed sensor lag state (rad/s) */
+    uint64_t rng[2];
+    int32_t slips;          /* stick-to-slip transitions so far */
+} egr_plant_state_t;
+
+/* One sample of what the sensors show to the controller. */
+typedef struct {
+    uint16_t pos_adc;
+    double position_meas_pct;
+    double current_meas_A;
+    double vbat_V;
+    double speed_meas_radps;
+} egr_plant_sensors_t;
+
+/* Output arrays of a run, one element per control period; any may be NULL. */
+typedef struct {
+    double *t;
+    double *current_A;
+    double *theta_rad;
+    double *speed_rpm;
+    double *position_pct;
+    double *position_meas_pct;
+    uint8_t *stuck;
+    double *friction_Nm;
+    double *spring_Nm;
+    double *current_meas_A;
+    double *speed_meas_rpm;
+} egr_plant_record_t;
+
+int egr_plant_model_init(egr_plant_model_t *m, const egr_plant_params_t *p,
+                         double period_s, int32_t substeps);
+void egr_plant_state_init(const egr_plant_model_t *m, egr_plant_state_t *s,
+                          double position_pct, uint64_t seed);
+/* Advance one control period at H-bridge voltage duty*vbat and load torque TL. */
+void egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s,
+                    double duty, double TL_Nm);
+/* Sample the sensors (draws the current noise). */
+void egr_plant_sense(const egr_plant_model_t *m, egr_plant_state_t *s,
+                     egr_plant_sensors_t *out);
+/* Store sample k of the record (state at the start of period k). */
+void egr_plant_record(const egr_plant_model_t *m, const egr_plant_state_t *s,
+                      const egr_plant_sensors_t *sens, const egr_plant_record_t *rec,
+                      size_t k);
+
+double egr_plant_position_pct(const egr_plant_model_t *m, double theta);
+double egr_plant_theta_from_pct(const egr_plant_model_t *m, double pct);
+double egr_plant_spring_elastic_Nm(const egr_plant_model_t *m, double theta);
+double egr_plant_spring_coulomb_Nm(const egr_plant_model_t *m, double theta);
+double egr_plant_stribeck_Nm(const egr_plant_model_t *m, double w);
+
+/* Open loop: n periods of duty[k] (and TL[k], may be NULL). */
+int egr_plant_run_open_loop(const egr_plant_model_t *m, egr_plant_state_t *s,
+                            size_t n, const double *duty, const double *TL_Nm,
+                            const egr_plant_record_t *rec);
+
+#endif

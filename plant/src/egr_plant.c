@@ -1,0 +1,450 @@
+/* Valve plant simulator. See egr_plant.h and DESIGN.md section 1.
+ *
+ * Integration per sub-step h:
+ *  - stuck: speed is exactly 0; only the current moves (exact RL update);
+ *    breakaway when the net applied torque exceeds Ts + spring Coulomb part;
+ *  - slipping: the linear part of motor + mechanics ([i, w, theta] with
+ *    viscous B) is stepped with its exact zero-order-hold discretisation; the
+ *    nonlinear torques (Stribeck level, spring, load) are held over the
+ *    sub-step at the midpoint of a predictor step (second order);
+ *  - re-stick (Karnopp): at the zero crossing of speed, when the applied
+ *    torque is inside the static capacity; otherwise the motion reverses.
+ *  - hard end stops: inelastic, held like a stuck valve whose capacity is
+ *    unlimited towards the stop.
+ */
+#include "egr_plant.h"
+
+#include <math.h>
+#include <string.h>
+
+#define PI 3.14159265358979323846
+#define RPM_TO_RADPS (PI / 30.0)
+
+/* ---------- small linear algebra: exact ZOH by expm of the augmented matrix */
+
+static void mat5_mul(const double a[5][5], const double b[5][5], double c[5][5])
+{
+    for (int r = 0; r < 5; r++)
+        for (int k = 0; k < 5; k++) {
+            double acc = 0.0;
+            for (int j = 0; j < 5; j++) acc += a[r][j] * b[j][k];
+            c[r][k] = acc;
+        }
+}
+
+static void expm5(double a[5][5], double out[5][5])
+{
+    double norm = 0.0;
+    for (int r = 0; r < 5; r++) {
+        double row = 0.0;
+        for (int k = 0; k < 5; k++) row += fabs(a[r][k]);
+        if (row > norm) norm = row;
+    }
+    int sq = 0;
+    while (norm > 0.25) { norm *= 0.5; sq++; }
+    double scale = ldexp(1.0, -sq);
+    double x[5][5], term[5][5], tmp[5][5];
+    for (int r = 0; r < 5; r++)
+        for (int k = 0; k < 5; k++) {
+            x[r][k] = a[r][k] * scale;
+            term[r][k] = (r == k) ? 1.0 : 0.0;
+            out[r][k] = term[r][k];
+        }
+    for (int n = 1; n <= 18; n++) {
+        mat5_mul(term, x, tmp);
+        for (int r = 0; r < 5; r++)
+            for (int k = 0; k < 5; k++) {
+                term[r][k] = tmp[r][k] / n;
+                out[r][k] += term[r][k];
+            }
+    }
+    for (int s = 0; s < sq; s++) {
+        mat5_mul(out, out, tmp);
+        memcpy(out, tmp, sizeof tmp);
+    }
+}
+
+/* ---------- Gaussian noise: xoroshiro128+ and an inverse-CDF table */
+
+static uint64_t splitmix64(uint64_t *x)
+{
+    uint64_t z = (*x += 0x9e3779b97f4a7c15ULL);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    return z ^ (z >> 31);
+}
+
+static uint64_t rng_next(uint64_t s[2])
+{
+    uint64_t s0 = s[0], s1 = s[1];
+    uint64_t r = s0 + s1;
+    s1 ^= s0;
+    s[0] = ((s0 << 24) | (s0 >> 40)) ^ s1 ^ (s1 << 16);
+    s[1] = (s1 << 37) | (s1 >> 27);
+    return r;
+}
+
+static double inv_normal_cdf(double u)
+{
+    double x = 0.0;
+    for (int it = 0; it < 60; it++) {
+        double f = 0.5 * erfc(-x / sqrt(2.0)) - u;
+        double d = exp(-0.5 * x * x) / sqrt(2.0 * PI);
+        double dx = f / d;
+        x -= dx;
+        if (fabs(dx) < 1e-13) break;
+    }
+    return x;
+}
+
+/* Piecewise-linear inverse CDF on N equal-probability cells, rescaled to
+ * unit variance; the extreme cells end at the 1/(4N) quantiles. */
+static void build_normal_table(double *t)
+{
+    const int n = EGR_NORMAL_TABLE_N;
+    for (int k = 0; k <= n; k++) {
+        double u = (double)k / n;
+        if (k == 0) u = 0.25 / n;
+        if (k == n) u = 1.0 - 0.25 / n;
+        t[k] = inv_normal_cdf(u);
+    }
+    double var = 0.0; /* E[X^2] of uniform mixture on each cell */
+    for (int k = 0; k < n; k++) {
+        double a = t[k], b = t[k + 1];
+        var += (a * a + a * b + b * b) / 3.0;
+    }
+    var /= n;
+    double g = 1.0 / sqrt(var);
+    for (int k = 0; k <= n; k++) t[k] *= g;
+}
+
+static double rng_normal(const egr_plant_model_t *m, uint64_t s[2])
+{
+    uint64_t r = rng_next(s);
+    uint32_t idx = (uint32_t)(r >> 54); /* 10 bits */
+    double frac = (double)(uint32_t)(r & 0xffffffffULL) * (1.0 / 4294967296.0);
+    const double *t = m->normal_table;
+    return t[idx] + frac * (t[idx + 1] - t[idx]);
+}
+
+/* ---------- kinematics and torques */
+
+static double spring_el_from(const egr_plant_model_t *m, double s_phi, double c_phi)
+{
+    double x = m->r_m * (cos(m->thL0) - c_phi);
+    return m->spring_gain * s_phi * (x + m->x0_m);
+}
+
+static void kin_exact(const egr_plant_model_t *m, egr_plant_state_t *s)
+{
+    double phi = s->theta / m->p.gear_ratio + m->thL0;
+    s->s_phi = sin(phi);
+    s->c_phi = cos(phi);
+    s->spring_el = spring_el_from(m, s->s_phi, s->c_phi);
+    s->cap = m->p.Ts_Nm + m->p.spring_coulomb_Nm * s->s_phi;
+}
+
+/* Rotate (s, c) by a small angle d (Taylor, exact to round-off for |d| < 1e-2). */
+static void rotate(double *sp, double *cp, double d)
+{
+    double d2 = d * d;
+    double sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0));
+    double cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0));
+    double s = *sp, c = *cp;
+    *sp = s * cd + c * sd;
+    *cp = c * cd - s * sd;
+}
+
+static void kin_move(const egr_plant_model_t *m, egr_plant_state_t *s, double dtheta)
+{
+    double d = dtheta / m->p.gear_ratio;
+    if (fabs(d) > 1e-2) {
+        kin_exact(m, s);
+        return;
+    }
+    rotate(&s->s_phi, &s->c_phi, d);
+    s->spring_el = spring_el_from(m, s->s_phi, s->c_phi);
+    s->cap = m->p.Ts_Nm + m->p.spring_coulomb_Nm * s->s_phi;
+}
+
+static double stribeck_level(const egr_plant_model_t *m, double w)
+{
+    double aw = fabs(w);
+    if (aw >= m->ws_cut) return m->p.Tc_Nm;
+    double q = w / m->ws_radps;
+    return m->p.Tc_Nm + (m->p.Ts_Nm - m->p.Tc_Nm) * exp(-q * q);
+}
+
+double egr_plant_stribeck_Nm(const egr_plant_model_t *m, double w)
+{
+    if (w == 0.0) return 0.0;
+    return (w > 0 ? 1.0 : -1.0) * stribeck_level(m, w) + m->p.B_Nm_s_per_rad * w;
+}
+
+double egr_plant_position_pct(const egr_plant_model_t *m, double theta)
+{
+    double phi = theta / m->p.gear_ratio + m->thL0;
+    return 100.0 * m->r_m * (cos(m->thL0) - cos(phi)) / m->lift_m;
+}
+
+double egr_plant_theta_from_pct(const egr_plant_model_t *m, double pct)
+{
+    if (pct <= 0.0) return 0.0;
+    if (pct >= 100.0) return m->theta_max;
+    double c = cos(m->thL0) - pct / 100.0 * m->lift_m / m->r_m;
+    return (acos(c) - m->thL0) * m->p.gear_ratio;
+}
+
+double egr_plant_spring_elastic_Nm(const egr_plant_model_t *m, double theta)
+{
+    double phi = theta / m->p.gear_ratio + m->thL0;
+    return spring_el_from(m, sin(phi), cos(phi));
+}
+
+double egr_plant_spring_coulomb_Nm(const egr_plant_model_t *m, double theta)
+{
+    return m->p.spring_coulomb_Nm * sin(theta / m->p.gear_ratio + m->thL0);
+}
+
+/* ---------- model and state */
+
+int egr_plant_model_init(egr_plant_model_t *m, const egr_plant_params_t *p,
+                         double period_s, int32_t substeps)
+{
+    memset(m, 0, sizeof *m);
+    if (!(period_s > 0.0) || substeps < 1 || substeps > 256) return EGR_PLANT_EINVAL;
+    if (!(p->kt_Nm_per_A > 0) || !(p->R_ohm > 0) || !(p->L_H > 0) || !(p->J_kgm2 > 0) ||
+        !(p->gear_ratio > 0) || !(p->crank_radius_mm > 0) || !(p->travel_deg > 0) ||
+        !(p->ws_rpm > 0) || !(p->Ts_Nm >= p->Tc_Nm) || !(p->Tc_Nm >= 0) ||
+        !(p->B_Nm_s_per_rad >= 0) || !(p->spring_coulomb_Nm >= 0) ||
+        p->pos_adc_at_100pct <= p->pos_adc_at_0pct || p->pos_adc_bits < 2 ||
+        p->pos_adc_bits > 16)
+        return EGR_PLANT_EINVAL;
+    m->p = *p;
+    m->period_s = period_s;
+    m->substeps = substeps;
+    m->h = period_s / substeps;
+    m->ke = p->kt_Nm_per_A;
+    m->r_m = p->crank_radius_mm * 1e-3;
+    m->x0_m = p->spring_preload_mm * 1e-3;
+    m->k_N_per_m = p->spring_stiffness_N_per_mm * 1e3;
+    m->thL0 = p->crank_angle0_deg * PI / 180.0;
+    m->theta_max = p->travel_deg * PI / 180.0 * p->gear_ratio;
+    m->lift_m = m->r_m * (cos(m->thL0) - cos(m->thL0 + p->travel_deg * PI / 180.0));
+    m->spring_gain = m->r_m * m->k_N_per_m / p->gear_ratio;
+    m->ws_radps = p->ws_rpm * RPM_TO_RADPS;
+    m->ws_cut = 6.1 * m->ws_radps;
+
+    double a[5][5] = {{0}}, e[5][5];
+    a[0][0] = -p->R_ohm / p->L_H;
+    a[0][1] = -m->ke / p->L_H;
+    a[0][3] = 1.0 / p->L_H;
+    a[1][0] = p->kt_Nm_per_A / p->J_kgm2;
+    a[1][1] = -p->B_Nm_s_per_rad / p->J_kgm2;
+    a[1][4] = -1.0 / p->J_kgm2;
+    a[2][1] = 1.0;
+    for (int r = 0; r < 5; r++)
+        for (int k = 0; k < 5; k++) a[r][k] *= m->h;
+    expm5(a, e);
+    for (int r = 0; r < 3; r++) {
+        for (int k = 0; k < 3; k++) m->Ad[r][k] = e[r][k];
+        m->Bd[r][0] = e[r][3];
+        m->Bd[r][1] = e[r][4];
+    }
+    m->ai = exp(-m->h * p->R_ohm / p->L_H);
+    m->bi = (1.0 - m->ai) / p->R_ohm;
+    m->pos_beta = p->pos_lag_s > 0 ? exp(-period_s / p->pos_lag_s) : 0.0;
+    m->speed_beta = p->speed_lag_s > 0 ? exp(-period_s / p->speed_lag_s) : 0.0;
+    m->adc_max = (double)((1u << p->pos_adc_bits) - 1u);
+    build_normal_table(m->normal_table);
+    return EGR_PLANT_OK;
+}
+
+void egr_plant_state_init(const egr_plant_model_t *m, egr_plant_state_t *s,
+                          double position_pct, uint64_t seed)
+{
+    memset(s, 0, sizeof *s);
+    s->theta = egr_plant_theta_from_pct(m, position_pct);
+    s->stuck = 1;
+    s->dir = 1;
+    kin_exact(m, s);
+    s->spring_Nm = s->spring_el;
+    s->pos_filt_pct = egr_plant_position_pct(m, s->theta);
+    uint64_t x = seed;
+    s->rng[0] = splitmix64(&x);
+    s->rng[1] = splitmix64(&x);
+}
+
+static void lin_step(const egr_plant_model_t *m, double i, double w, double th,
+                     double v, double tn, double out[3])
+{
+    for (int r = 0; r < 3; r++)
+        out[r] = m->Ad[r][0] * i + m->Ad[r][1] * w + m->Ad[r][2] * th +
+                 m->Bd[r][0] * v + m->Bd[r][1] * tn;
+}
+
+static int clamp_stops(const egr_plant_model_t *m, egr_plant_state_t *s)
+{
+    if (s->theta < 0.0) s->theta = 0.0;
+    else if (s->theta > m->theta_max) s->theta = m->theta_max;
+    else return 0;
+    s->w = 0.0;
+    s->stuck = 1;
+    kin_exact(m, s);
+    s->friction_Nm = 0.0;
+    s->spring_Nm = s->spring_el;
+    return 1;
+}
+
+static void slip_substep(const egr_plant_model_t *m, egr_plant_state_t *s, double v, double tl)
+{
+    const double dir = (s->w > 0.0) ? 1.0 : (s->w < 0.0 ? -1.0 : (double)s->dir);
+    const double tcol = m->p.spring_coulomb_Nm;
+    double i0 = s->i, w0 = s->w, th0 = s->theta;
+    double x1[3];
+
+    /* predictor with torques at the start, corrector with torques at the midpoint */
+    double tn = dir * (stribeck_level(m, w0) + tcol * s->s_phi) + s->spring_el + tl;
+    lin_step(m, i0, w0, th0, v, tn, x1);
+    double wm = 0.5 * (w0 + x1[1]);
+    if (wm * dir < 0.0) wm = 0.0;
+    double sm = s->s_phi, cm = s->c_phi;
+    rotate(&sm, &cm, 0.5 * (x1[2] - th0) / m->p.gear_ratio);
+    tn = dir * (stribeck_level(m, wm) + tcol * sm) + spring_el_from(m, sm, cm) + tl;
+    lin_step(m, i0, w0, th0, v, tn, x1);
+
+    s->i = x1[0];
+    if (x1[1] * dir < 0.0) {
+        /* speed crosses zero inside the sub-step: stick or reverse */
+        double f = w0 / (w0 - x1[1]);
+        double thc = th0 + 0.5 * w0 * f * m->h;
+        s->w = 0.0;
+        s->theta = thc;
+        kin_move(m, s, thc - th0);
+        if (clamp_stops(m, s)) return;
+        double ta = m->p.kt_Nm_per_A * s->i - s->spring_el - tl;
+        if (fabs(ta) <= s->cap) {
+            s->stuck = 1;
+            s->friction_Nm = ta;
+            s->spring_Nm = s->spring_el;
+        } else {
+            s->dir = ta > 0 ? 1 : -1;
+            s->friction_Nm = s->dir * m->p.Ts_Nm;
+            s->spring_Nm = s->spring_el + s->dir * tcol * s->s_phi;
+        }
+        return;
+    }
+    s->w = x1[1];
+    s->theta = x1[2];
+    kin_move(m, s, x1[2] - th0);
+    if (clamp_stops(m, s)) return;
+    s->friction_Nm = dir * stribeck_level(m, s->w) + m->p.B_Nm_s_per_rad * s->w;
+    s->spring_Nm = s->spring_el + dir * tcol * s->s_phi;
+}
+
+static void stuck_substep(const egr_plant_model_t *m, egr_plant_state_t *s, double v, double tl)
+{
+    double ta = m->p.kt_Nm_per_A * s->i - s->spring_el - tl;
+    int at_lo = s->theta <= 0.0, at_hi = s->theta >= m->theta_max;
+    if ((ta > s->cap && !at_hi) || (ta < -s->cap && !at_lo)) {
+        s->stuck = 0;
+        s->dir = ta > 0 ? 1 : -1;
+        s->slips++;
+        slip_substep(m, s, v, tl);
+        return;
+    }
+    s->i = m->ai * s->i + m->bi * v;
+    s->friction_Nm = ta > s->cap ? s->cap : (ta < -s->cap ? -s->cap : ta);
+    s->spring_Nm = s->spring_el;
+}
+
+static void lugre_substep(const egr_plant_model_t *m, egr_plant_state_t *s, double v, double tl)
+{
+    const double tsc = m->p.spring_coulomb_Nm * s->s_phi;
+    double w = s->w, th0 = s->theta;
+    double g = stribeck_level(m, w) + tsc;
+    double s0 = m->p.lugre_sigma0_Nm_per_rad;
+    double z1 = (s->z + m->h * w) / (1.0 + m->h * s0 * fabs(w) / g);
+    double fb = s0 * z1 + m->p.lugre_sigma1_Nm_s_per_rad * (z1 - s->z) / m->h;
+    s->z = z1;
+    double x1[3];
+    lin_step(m, s->i, w, th0, v, fb + s->spring_el + tl, x1);
+    s->i = x1[0];
+    s->w = x1[1];
+    s->theta = x1[2];
+    kin_move(m, s, x1[2] - th0);
+    if (clamp_stops(m, s)) {
+        s->z = 0.0;
+        return;
+    }
+    int was = s->stuck;
+    s->stuck = fabs(s->w) < 1e-3;
+    if (was && !s->stuck) s->slips++;
+    s->friction_Nm = fb + m->p.B_Nm_s_per_rad * s->w;
+    s->spring_Nm = s->spring_el;
+}
+
+void egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s, double duty, double TL_Nm)
+{
+    if (duty > 1.0) duty = 1.0;
+    if (duty < -1.0) duty = -1.0;
+    if (duty != duty) duty = 0.0;
+    const double v = duty * m->p.vbat_V;
+    for (int k = 0; k < m->substeps; k++) {
+        if (m->p.friction_model == EGR_FRICTION_LUGRE) lugre_substep(m, s, v, TL_Nm);
+        else if (s->stuck) stuck_substep(m, s, v, TL_Nm);
+        else slip_substep(m, s, v, TL_Nm);
+    }
+    /* keep the incremental sin/cos on the unit circle */
+    double n = 1.5 - 0.5 * (s->s_phi * s->s_phi + s->c_phi * s->c_phi);
+    s->s_phi *= n;
+    s->c_phi *= n;
+    s->t += m->period_s;
+    double pos = 100.0 * m->r_m * (cos(m->thL0) - s->c_phi) / m->lift_m;
+    s->pos_filt_pct = pos + m->pos_beta * (s->pos_filt_pct - pos);
+    s->speed_filt = s->w + m->speed_beta * (s->speed_filt - s->w);
+}
+
+void egr_plant_sense(const egr_plant_model_t *m, egr_plant_state_t *s, egr_plant_sensors_t *out)
+{
+    const egr_plant_params_t *p = &m->p;
+    double span = (double)(p->pos_adc_at_100pct - p->pos_adc_at_0pct);
+    double counts = floor(p->pos_adc_at_0pct + span * s->pos_filt_pct / 100.0 + 0.5);
+    if (counts < 0.0) counts = 0.0;
+    if (counts > m->adc_max) counts = m->adc_max;
+    out->pos_adc = (uint16_t)counts;
+    out->position_meas_pct = (counts - p->pos_adc_at_0pct) * 100.0 / span;
+    double noise = p->current_noise_A > 0.0 ? p->current_noise_A * rng_normal(m, s->rng) : 0.0;
+    out->current_meas_A = s->i + p->current_offset_A + noise;
+    out->vbat_V = p->vbat_V;
+    out->speed_meas_radps = s->speed_filt;
+}
+
+void egr_plant_record(const egr_plant_model_t *m, const egr_plant_state_t *s,
+                      const egr_plant_sensors_t *sens, const egr_plant_record_t *rec, size_t k)
+{
+    if (rec->t) rec->t[k] = s->t;
+    if (rec->current_A) rec->current_A[k] = s->i;
+    if (rec->theta_rad) rec->theta_rad[k] = s->theta;
+    if (rec->speed_rpm) rec->speed_rpm[k] = s->w / RPM_TO_RADPS;
+    if (rec->position_pct)
+        rec->position_pct[k] = 100.0 * m->r_m * (cos(m->thL0) - s->c_phi) / m->lift_m;
+    if (rec->position_meas_pct) rec->position_meas_pct[k] = sens->position_meas_pct;
+    if (rec->stuck) rec->stuck[k] = (uint8_t)s->stuck;
+    if (rec->friction_Nm) rec->friction_Nm[k] = s->friction_Nm;
+    if (rec->spring_Nm) rec->spring_Nm[k] = s->spring_Nm;
+    if (rec->current_meas_A) rec->current_meas_A[k] = sens->current_meas_A;
+    if (rec->speed_meas_rpm) rec->speed_meas_rpm[k] = sens->speed_meas_radps / RPM_TO_RADPS;
+}
+
+int egr_plant_run_open_loop(const egr_plant_model_t *m, egr_plant_state_t *s, size_t n,
+                            const double *duty, const double *TL_Nm, const egr_plant_record_t *rec)
+{
+    egr_plant_sensors_t sens;
+    for (size_t k = 0; k < n; k++) {
+        egr_plant_sense(m, s, &sens);
+        egr_plant_record(m, s, &sens, rec, k);
+        egr_plant_step(m, s, duty[k], TL_Nm ? TL_Nm[k] : 0.0);
+    }
+    return EGR_PLANT_OK;
+}
