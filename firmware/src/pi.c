@@ -29,8 +29,14 @@ float egrfw_pi_step_ex(egrfw_pi_t *pi, float e, float ki, float out_min, float o
     if (ki != 0.0f) {
         const float cand = integ + ki * pi->cfg.ts * e;
         const float u_cand = p + cand;
-        /* conditional integration: do not integrate further into saturation */
-        if (!((u_cand > out_max && e > 0.0f) || (u_cand < out_min && e < 0.0f))) {
+        /* conditional integration: integrate at most up to the saturation
+         * edge, never further into saturation (the integrator is not reduced
+         * by this rule either) */
+        if (u_cand > out_max && e > 0.0f) {
+            integ = egrfw_maxf(integ, out_max - p);
+        } else if (u_cand < out_min && e < 0.0f) {
+            integ = (integ < out_min - p) ? integ : (out_min - p);
+        } else {
             integ = cand;
         }
         /* the integrator alone never exceeds the output range */

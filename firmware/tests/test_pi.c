@@ -49,8 +49,12 @@ static void test_pi_antiwindup(void **state)
     assert_int_equal(egrfw_pi_init(&pi, &c), EGRFW_OK);
     /* long saturation: 10 s at e = 0.5 would integrate to 500 without anti-windup */
     for (k = 0; k < 10000; k++) {
-        ASSERT_NEAR(egrfw_pi_step(&pi, 0.5f), 1.0f, 1e-6f);
+        (void)egrfw_pi_step(&pi, 0.5f);
     }
+    ASSERT_NEAR(pi.u, 1.0f, 1e-6f);
+    assert_int_equal(pi.saturated, 0); /* integrated exactly up to the edge */
+    /* the integrator holds the output at the edge: 0.5 + 0.5 */
+    ASSERT_NEAR(pi.integ, 0.5f, 1e-5f);
     assert_true(pi.integ <= c.out_max);
     assert_true(pi.integ >= c.out_min);
     /* error changes sign: output must leave saturation within a couple of steps */

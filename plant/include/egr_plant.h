@@ -59,6 +59,7 @@ typedef struct {
     double ke;              /* V s/rad, = kt */
     double r_m, x0_m, k_N_per_m, thL0, theta_max, lift_m;
     double spring_gain;     /* r k / n */
+    double cos_thL0, pct_per_m;
     double ws_radps, ws_cut;/* Stribeck scale and |w| beyond which exp() < 1e-16 */
     double Ad[3][3], Bd[3][2]; /* exact ZOH of [i, w, theta] with inputs [v, T] */
     double ai, bi;          /* stuck current update: i' = ai i + bi v */
@@ -76,6 +77,7 @@ typedef struct {
     double s_phi, c_phi;    /* sin/cos of the crank angle, kept in step with theta */
     double spring_el;       /* elastic spring torque at theta (N m) */
     double cap;             /* static friction capacity at theta (N m) */
+    double dspring;         /* d spring_el / d theta */
     double friction_Nm;     /* last gear friction torque (whole static reaction while stuck) */
     double spring_Nm;       /* last spring torque incl. its Coulomb part */
     double z;               /* LuGre bristle deflection */

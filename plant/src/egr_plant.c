@@ -131,8 +131,17 @@ static double rng_normal(const egr_plant_model_t *m, uint64_t s[2])
 
 static double spring_el_from(const egr_plant_model_t *m, double s_phi, double c_phi)
 {
-    double x = m->r_m * (cos(m->thL0) - c_phi);
+    double x = m->r_m * (m->cos_thL0 - c_phi);
     return m->spring_gain * s_phi * (x + m->x0_m);
+}
+
+/* Spring torque, its slope d/dtheta and the static capacity from sin/cos. */
+static void kin_torques(const egr_plant_model_t *m, egr_plant_state_t *s)
+{
+    double xx = m->r_m * (m->cos_thL0 - s->c_phi) + m->x0_m;
+    s->spring_el = m->spring_gain * s->s_phi * xx;
+    s->dspring = m->spring_gain / m->p.gear_ratio * (s->c_phi * xx + m->r_m * s->s_phi * s->s_phi);
+    s->cap = m->p.Ts_Nm + m->p.spring_coulomb_Nm * s->s_phi;
 }
 
 static void kin_exact(const egr_plant_model_t *m, egr_plant_state_t *s)
@@ -140,8 +149,7 @@ static void kin_exact(const egr_plant_model_t *m, egr_plant_state_t *s)
     double phi = s->theta / m->p.gear_ratio + m->thL0;
     s->s_phi = sin(phi);
     s->c_phi = cos(phi);
-    s->spring_el = spring_el_from(m, s->s_phi, s->c_phi);
-    s->cap = m->p.Ts_Nm + m->p.spring_coulomb_Nm * s->s_phi;
+    kin_torques(m, s);
 }
 
 /* Rotate (s, c) by a small angle d (Taylor, exact to round-off for |d| < 1e-2). */
@@ -163,8 +171,7 @@ static void kin_move(const egr_plant_model_t *m, egr_plant_state_t *s, double dt
         return;
     }
     rotate(&s->s_phi, &s->c_phi, d);
-    s->spring_el = spring_el_from(m, s->s_phi, s->c_phi);
-    s->cap = m->p.Ts_Nm + m->p.spring_coulomb_Nm * s->s_phi;
+    kin_torques(m, s);
 }
 
 static double stribeck_level(const egr_plant_model_t *m, double w)
@@ -232,6 +239,8 @@ int egr_plant_model_init(egr_plant_model_t *m, const egr_plant_params_t *p,
     m->theta_max = p->travel_deg * PI / 180.0 * p->gear_ratio;
     m->lift_m = m->r_m * (cos(m->thL0) - cos(m->thL0 + p->travel_deg * PI / 180.0));
     m->spring_gain = m->r_m * m->k_N_per_m / p->gear_ratio;
+    m->cos_thL0 = cos(m->thL0);
+    m->pct_per_m = 100.0 / m->lift_m;
     m->ws_radps = p->ws_rpm * RPM_TO_RADPS;
     m->ws_cut = 6.1 * m->ws_radps;
 
@@ -275,12 +284,13 @@ void egr_plant_state_init(const egr_plant_model_t *m, egr_plant_state_t *s,
     s->rng[1] = splitmix64(&x);
 }
 
-static void lin_step(const egr_plant_model_t *m, double i, double w, double th,
-                     double v, double tn, double out[3])
+/* theta does not feed back into the linear part: Ad[.][2] = (0, 0, 1). */
+static inline void lin_step(const egr_plant_model_t *m, double i, double w, double th,
+                            double v, double tn, double out[3])
 {
-    for (int r = 0; r < 3; r++)
-        out[r] = m->Ad[r][0] * i + m->Ad[r][1] * w + m->Ad[r][2] * th +
-                 m->Bd[r][0] * v + m->Bd[r][1] * tn;
+    out[0] = m->Ad[0][0] * i + m->Ad[0][1] * w + m->Bd[0][0] * v + m->Bd[0][1] * tn;
+    out[1] = m->Ad[1][0] * i + m->Ad[1][1] * w + m->Bd[1][0] * v + m->Bd[1][1] * tn;
+    out[2] = th + m->Ad[2][0] * i + m->Ad[2][1] * w + m->Bd[2][0] * v + m->Bd[2][1] * tn;
 }
 
 static int clamp_stops(const egr_plant_model_t *m, egr_plant_state_t *s)
@@ -301,16 +311,24 @@ static void slip_substep(const egr_plant_model_t *m, egr_plant_state_t *s, doubl
     const double dir = (s->w > 0.0) ? 1.0 : (s->w < 0.0 ? -1.0 : (double)s->dir);
     const double tcol = m->p.spring_coulomb_Nm;
     double i0 = s->i, w0 = s->w, th0 = s->theta;
-    double x1[3];
+    double x1[3], tn;
 
-    /* predictor with torques at the start, corrector with torques at the midpoint */
-    double tn = dir * (stribeck_level(m, w0) + tcol * s->s_phi) + s->spring_el + tl;
-    lin_step(m, i0, w0, th0, v, tn, x1);
-    double wm = 0.5 * (w0 + x1[1]);
-    if (wm * dir < 0.0) wm = 0.0;
-    double sm = s->s_phi, cm = s->c_phi;
-    rotate(&sm, &cm, 0.5 * (x1[2] - th0) / m->p.gear_ratio);
-    tn = dir * (stribeck_level(m, wm) + tcol * sm) + spring_el_from(m, sm, cm) + tl;
+    /* Nonlinear torques held at the sub-step midpoint (second order). Above
+     * the Stribeck region the level is constant and the midpoint angle is
+     * theta0 + w0 h/2; near stick a predictor step gives the midpoint speed. */
+    if (fabs(w0) >= m->ws_cut) {
+        double dth = 0.5 * w0 * m->h;
+        tn = dir * (m->p.Tc_Nm + tcol * (s->s_phi + s->c_phi * dth / m->p.gear_ratio)) +
+             s->spring_el + s->dspring * dth + tl;
+    } else {
+        tn = dir * (stribeck_level(m, w0) + tcol * s->s_phi) + s->spring_el + tl;
+        lin_step(m, i0, w0, th0, v, tn, x1);
+        double wm = 0.5 * (w0 + x1[1]);
+        if (wm * dir < 0.0) wm = 0.0;
+        double dth = 0.5 * (x1[2] - th0);
+        tn = dir * (stribeck_level(m, wm) + tcol * (s->s_phi + s->c_phi * dth / m->p.gear_ratio)) +
+             s->spring_el + s->dspring * dth + tl;
+    }
     lin_step(m, i0, w0, th0, v, tn, x1);
 
     s->i = x1[0];
@@ -400,7 +418,7 @@ void egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s, double dut
     s->s_phi *= n;
     s->c_phi *= n;
     s->t += m->period_s;
-    double pos = 100.0 * m->r_m * (cos(m->thL0) - s->c_phi) / m->lift_m;
+    double pos = m->pct_per_m * (m->r_m * (m->cos_thL0 - s->c_phi));
     s->pos_filt_pct = pos + m->pos_beta * (s->pos_filt_pct - pos);
     s->speed_filt = s->w + m->speed_beta * (s->speed_filt - s->w);
 }
@@ -428,7 +446,7 @@ void egr_plant_record(const egr_plant_model_t *m, const egr_plant_state_t *s,
     if (rec->theta_rad) rec->theta_rad[k] = s->theta;
     if (rec->speed_rpm) rec->speed_rpm[k] = s->w / RPM_TO_RADPS;
     if (rec->position_pct)
-        rec->position_pct[k] = 100.0 * m->r_m * (cos(m->thL0) - s->c_phi) / m->lift_m;
+        rec->position_pct[k] = m->pct_per_m * (m->r_m * (m->cos_thL0 - s->c_phi));
     if (rec->position_meas_pct) rec->position_meas_pct[k] = sens->position_meas_pct;
     if (rec->stuck) rec->stuck[k] = (uint8_t)s->stuck;
     if (rec->friction_Nm) rec->friction_Nm[k] = s->friction_Nm;

@@ -1,0 +1,97 @@
+#!/usr/bin/env bash
+# Cortex-M4F link check of the egrfw firmware library.
+# Builds all library sources + target/main_target.c for Cortex-M4F (hard float),
+# prints sizes, and fails if double-precision helpers, heap functions,
+# disallowed libm functions or mutable globals in the library are found.
+set -euo pipefail
+
+HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+FW="$(cd "${HERE}/.." && pwd)"
+OUT="${EGRFW_TARGET_BUILD_DIR:-${TMPDIR:-/tmp}/egrfw-target}"
+mkdir -p "${OUT}"
+OUT="$(cd "${OUT}" && pwd)"
+
+CC=arm-none-eabi-gcc
+SIZE=arm-none-eabi-size
+NM=arm-none-eabi-nm
+FLASH_BUDGET=8192
+
+fail() { echo "check_target: FAIL: $*" >&2; exit 1; }
+
+command -v "${CC}" >/dev/null 2>&1 || fail "${CC} not found (apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi)"
+
+ARCH=(-mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard)
+CFLAGS=("${ARCH[@]}" -std=c99 -Os -ffunction-sections -fdata-sections
+        -Wall -Wextra -Werror -Wdouble-promotion -Wconversion -Wshadow
+        -I"${FW}/include" -I"${FW}/src")
+
+# --- source-level rule: no 'double' in the library ------------------------
+if grep -nwE 'double' "${FW}"/src/*.c "${FW}"/src/*.h "${FW}"/include/egrfw/*.h; then
+    fail "'double' used in library sources"
+fi
+
+# --- compile -----------------------------------------------------------------
+LIB_OBJS=()
+for src in "${FW}"/src/*.c; do
+    obj="${OUT}/$(basename "${src%.c}").o"
+    "${CC}" "${CFLAGS[@]}" -c "${src}" -o "${obj}"
+    LIB_OBJS+=("${obj}")
+done
+"${CC}" "${CFLAGS[@]}" -c "${HERE}/main_target.c" -o "${OUT}/main_target.o"
+"${CC}" "${CFLAGS[@]}" -c "${HERE}/startup_cm4.c" -o "${OUT}/startup_cm4.o"
+
+ELF="${OUT}/egrfw_target.elf"
+"${CC}" "${ARCH[@]}" -Os -nostartfiles --specs=nano.specs --specs=nosys.specs \
+    -Wl,--gc-sections -Wl,-T,"${HERE}/cm4.ld" -Wl,-Map,"${OUT}/egrfw_target.map" \
+    "${OUT}/startup_cm4.o" "${OUT}/main_target.o" "${LIB_OBJS[@]}" -o "${ELF}"
+
+# --- sizes -------------------------------------------------------------------
+echo "== arm-none-eabi-size ${ELF##*/}"
+"${SIZE}" "${ELF}"
+read -r text data bss < <("${SIZE}" "${ELF}" | awk 'NR==2 {print $1, $2, $3}')
+flash=$((text + data))
+ram=$((data + bss))
+echo "firmware flash=${flash} B ram=${ram} B"
+
+echo "== library objects (before --gc-sections)"
+"${SIZE}" "${LIB_OBJS[@]}"
+lib_flash=$("${SIZE}" "${LIB_OBJS[@]}" | awk 'NR>1 {s += $1 + $2} END {print s}')
+lib_ram=$("${SIZE}" "${LIB_OBJS[@]}" | awk 'NR>1 {s += $2 + $3} END {print s}')
+echo "library flash=${lib_flash} B ram=${lib_ram} B"
+
+# --- symbol checks -------------------------------------------------------------
+syms="$("${NM}" "${ELF}")"
+if grep -E ' __aeabi_d[a-z0-9_]*$' <<<"${syms}"; then
+    fail "double-precision helper (__aeabi_d*) linked"
+fi
+if grep -E ' _*(malloc|free|calloc|realloc)(_r)?$' <<<"${syms}"; then
+    fail "heap function linked"
+fi
+LIBM_RE='(sin|cos|tan|asin|acos|atan|atan2|sinh|cosh|tanh|exp|exp2|expm1|log|log2|log10|log1p|pow|sqrt|cbrt|hypot|floor|ceil|round|lround|trunc|fmod|remainder|modf|frexp|ldexp|fabs|fmin|fmax|erf|erfc|lgamma|tgamma|nearbyint|rint|lrint|copysign|scalbn)'
+bad_libm="$(grep -E " ${LIBM_RE}[fl]?\$" <<<"${syms}" | grep -vE ' (fabsf|expf|sqrtf)$' || true)"
+if [ -n "${bad_libm}" ]; then
+    echo "${bad_libm}"
+    fail "libm functions other than fabsf/expf/sqrtf linked"
+fi
+
+# Library objects: only whitelisted external references, no mutable globals.
+defined="$("${NM}" --defined-only "${LIB_OBJS[@]}" | awk 'NF==3 {print $3}' | sort -u)"
+undef="$("${NM}" -u "${LIB_OBJS[@]}" | awk 'NF==2 {print $2}' | sort -u)"
+for s in ${undef}; do
+    if grep -qx "${s}" <<<"${defined}"; then continue; fi
+    case "${s}" in
+        fabsf|expf|sqrtf|memcpy|memset|memmove|__aeabi_memcpy*|__aeabi_memset*|__aeabi_memclr*|__aeabi_memmove*) ;;
+        __aeabi_d*) fail "library object references ${s} (double arithmetic)" ;;
+        *) fail "library object references non-whitelisted external symbol '${s}'" ;;
+    esac
+done
+globals="$("${NM}" "${LIB_OBJS[@]}" | awk 'NF==3 && $2 ~ /^[BbDdCGgSs]$/ {print}')"
+if [ -n "${globals}" ]; then
+    echo "${globals}"
+    fail "mutable global/static data in the library"
+fi
+
+if [ "${flash}" -gt "${FLASH_BUDGET}" ]; then
+    fail "firmware flash ${flash} B exceeds the ${FLASH_BUDGET} B budget"
+fi
+echo "check_target: OK (no __aeabi_d*, no heap, no disallowed libm, no library globals; flash ${flash} <= ${FLASH_BUDGET} B)"

@@ -1,0 +1,54 @@
+/* Cortex-M4F link check for the egrfw library (target glue, not library code).
+ * Instantiates the top-level controller and steps it in a loop with inputs from
+ * volatile variables (stand-ins for ADC/DMA registers). */
+#include <stdint.h>
+#include "egrfw/egrfw.h"
+
+volatile uint16_t hal_pos_adc = 512u;
+volatile float hal_current_A = 0.0f;
+volatile float hal_vbat_V = 12.0f;
+volatile float hal_speed_radps = 0.0f;
+volatile uint8_t hal_speed_valid = 0u;
+volatile float host_setpoint_pct = 50.0f;
+volatile float host_current_ref_A = 0.0f;
+volatile uint8_t host_mode = EGRFW_MODE_PROPOSED;
+volatile float pwm_duty = 0.0f;
+volatile uint8_t pwm_enable = 0u;
+volatile uint32_t tlm_flags = 0u;
+
+static egrfw_ctrl_t ctrl;
+
+static int controller_setup(void)
+{
+    egrfw_ctrl_cfg_t cfg;  /* only needed during init: on the stack */
+    egrfw_ctrl_cfg_default(&cfg);
+    return egrfw_ctrl_init(&ctrl, &cfg);
+}
+
+int main(void)
+{
+    if (controller_setup() != EGRFW_OK) {
+        for (;;) {
+            pwm_enable = 0u;
+        }
+    }
+    for (;;) {
+        egrfw_inputs_t in;
+        egrfw_outputs_t out;
+        in.pos_adc = hal_pos_adc;
+        in.current_A = hal_current_A;
+        in.vbat_V = hal_vbat_V;
+        in.speed_radps = hal_speed_radps;
+        in.speed_valid = hal_speed_valid;
+        (void)egrfw_ctrl_set_mode(&ctrl, host_mode);
+        egrfw_ctrl_set_setpoint(&ctrl, host_setpoint_pct);
+        egrfw_ctrl_set_current_ref(&ctrl, host_current_ref_A);
+        egrfw_ctrl_step(&ctrl, &in, &out);
+        pwm_duty = out.duty;
+        pwm_enable = out.enable;
+        tlm_flags = ctrl.flags;
+        if (tlm_flags & EGRFW_FLAG_SETPOINT_CLAMPED) {
+            egrfw_ctrl_clear_flags(&ctrl, EGRFW_FLAG_SETPOINT_CLAMPED);
+        }
+    }
+}

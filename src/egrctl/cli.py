@@ -1,0 +1,178 @@
+"""The `egrctl` command line. Each subcommand parses, calls the package, prints.
+
+Every failure on bad input is one line on stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any, NoReturn
+
+from . import __version__
+from .errors import EgrctlError
+
+Handler = Callable[[argparse.Namespace], int]
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        sys.stderr.write(f"{self.prog}: error: {message} (see --help)\n")
+        raise SystemExit(2)
+
+
+def finite_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+    return v
+
+
+def write_json(path: str | Path, obj: Any) -> None:
+    path = Path(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(path.suffix + ".tmp")
+        tmp.write_text(json.dumps(obj, indent=2, default=_json_default) + "\n")
+        tmp.replace(path)
+    except OSError as e:
+        raise EgrctlError(f"cannot write {path}: {e.strerror}") from None
+
+
+def _json_default(o: Any) -> Any:
+    import numpy as np
+
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+# ---------------------------------------------------------------- valve show
+
+
+def cmd_valve_show(args: argparse.Namespace) -> int:
+    from .plant import derived
+    from .valve import load_valve
+
+    valve = load_valve(args.file)
+    d = derived(valve)
+    if args.json:
+        print(json.dumps({"name": valve.name, **d}, indent=2, default=str))
+        return 0
+    sp = d["spring_A"]
+    ba = d["breakaway_A"]
+    rows = [
+        ("valve", f"{valve.name}  ({valve.source}, friction model {valve.friction_model})"),
+        ("full lift", f"{d['full_lift_mm']:.3f} mm  (motor stroke {d['stroke_motor_deg']:.0f} deg)"),
+        ("no-load speed", f"{d['no_load_speed_rpm']:.0f} rpm at {valve.params['vbat_V']:g} V"),
+        ("tau_e / tau_m", f"{d['tau_e_ms']:.3f} ms / {d['tau_m_ms']:.3f} ms"),
+        ("spring A-eq", "  ".join(f"{k}%: {v:.2f}" for k, v in sp.items())),
+        ("static friction", f"{d['static_friction_A']:.2f} A-eq  (+ spring Coulomb {d['spring_coulomb_A']:.2f} A-eq x sin)"),
+        ("Coulomb friction", f"{d['coulomb_friction_A']:.2f} A-eq"),
+        ("breakaway current", f"closed stop (0 %): {ba[0]:.2f} A   mid-stroke (50 %): {ba[50]:.2f} A"),
+        ("", "(0 %: spring preload + Ts + spring Coulomb; 50 %: spring + Ts + spring Coulomb)"),
+    ]
+    for k, v in rows:
+        print(f"{k:>18}  {v}")
+    return 0
+
+
+# ---------------------------------------------------------------- breakaway demo
+
+
+def cmd_ramp(args: argparse.Namespace) -> int:
+    from .plant import breakaway, current_ramp
+    from .plots import plot_ramp
+    from .valve import load_valve
+
+    valve = load_valve(args.valve)
+    if not 0.0 <= args.position <= 100.0:
+        raise EgrctlError(f"--position must be in [0, 100] %, got {args.position:g}")
+    ramp = current_ramp(valve, position_pct=args.position, rate_A_per_s=args.rate, seed=args.seed)
+    res = breakaway(ramp, valve)
+    out = Path(args.out)
+    plot_ramp(ramp, res, out / "breakaway.png", f"{valve.name}: current ramp at {args.position:g} %")
+    write_json(out / "breakaway.json", res)
+    print(
+        f"breakaway at {args.position:g} %: peak {res['breakaway_current_A']:.3f} A, "
+        f"static friction {res['static_friction_A']:.3f} A-eq -> {out / 'breakaway.png'}"
+    )
+    return 0
+
+
+# ---------------------------------------------------------------- parser
+
+
+def _valve_arg(p: argparse.ArgumentParser) -> None:
+    from .valve import default_valve_path
+
+    p.add_argument("--valve", default=None, help="valve TOML file (default: valves/default.toml)")
+    p.set_defaults(_default_valve=default_valve_path)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = _Parser(prog="egrctl", description=__doc__)
+    ap.add_argument("--version", action="version", version=f"egrctl {__version__}")
+    ap.add_argument("--debug", action="store_true", help="show tracebacks of internal errors")
+    sub = ap.add_subparsers(dest="command", parser_class=_Parser)
+
+    valve = sub.add_parser("valve", help="inspect valve files")
+    vsub = valve.add_subparsers(dest="valve_command", parser_class=_Parser)
+    show = vsub.add_parser("show", help="print the derived quantities of a valve file")
+    show.add_argument("file")
+    show.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    show.set_defaults(func=cmd_valve_show)
+
+    ramp = sub.add_parser("ramp", help="open-loop current ramp at standstill: the breakaway test (Fig. 4)")
+    _valve_arg(ramp)
+    ramp.add_argument("--position", type=finite_float, default=50.0, help="start position in %% (50)")
+    ramp.add_argument("--rate", type=finite_float, default=10.0, help="ramp rate in A/s (10)")
+    ramp.add_argument("--seed", type=int, default=0)
+    ramp.add_argument("--out", default="out/ramp", help="output folder")
+    ramp.set_defaults(func=cmd_ramp)
+
+    for register in _EXTRA_COMMANDS:
+        register(sub)
+    return ap
+
+
+# Later modules add subcommands here (simulate, paper, identify, ...).
+_EXTRA_COMMANDS: list[Callable[[Any], None]] = []
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    func: Handler | None = getattr(args, "func", None)
+    if func is None:
+        ap.print_help()
+        return 2
+    try:
+        if getattr(args, "valve", None) is None and hasattr(args, "_default_valve"):
+            args.valve = str(args._default_valve())
+        return func(args)
+    except EgrctlError as e:
+        sys.stderr.write(f"egrctl: error: {e}\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("egrctl: interrupted\n")
+        return 130
+    except Exception as e:  # noqa: BLE001 - the CLI promises no traceback
+        if args.debug:
+            raise
+        msg = str(e).splitlines()[0] if str(e) else ""
+        sys.stderr.write(f"egrctl: internal error: {type(e).__name__}: {msg} (rerun with --debug)\n")
+        return 3
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
