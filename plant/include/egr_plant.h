@@ -63,6 +63,7 @@ typedef struct {
     double ws_radps, ws_cut;/* Stribeck scale and |w| beyond which exp() < 1e-16 */
     double Ad[3][3], Bd[3][2]; /* exact ZOH of [i, w, theta] with inputs [v, T] */
     double ai, bi;          /* stuck current update: i' = ai i + bi v */
+    double ai_period, bi_period; /* the same over a whole period */
     double pos_beta, speed_beta; /* per-period first-order lag factors */
     double adc_max;
     double normal_table[EGR_NORMAL_TABLE_N + 1];
@@ -81,6 +82,7 @@ typedef struct {
     double friction_Nm;     /* last gear friction torque (whole static reaction while stuck) */
     double spring_Nm;       /* last spring torque incl. its Coulomb part */
     double z;               /* LuGre bristle deflection */
+    double pos_true_pct;    /* true position at theta */
     double pos_filt_pct;    /* position sensor lag state */
     double speed_filt;      /* bench speed sensor lag state (rad/s) */
     uint64_t rng[2];

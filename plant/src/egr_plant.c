@@ -262,6 +262,8 @@ int egr_plant_model_init(egr_plant_model_t *m, const egr_plant_params_t *p,
     }
     m->ai = exp(-m->h * p->R_ohm / p->L_H);
     m->bi = (1.0 - m->ai) / p->R_ohm;
+    m->ai_period = exp(-period_s * p->R_ohm / p->L_H);
+    m->bi_period = (1.0 - m->ai_period) / p->R_ohm;
     m->pos_beta = p->pos_lag_s > 0 ? exp(-period_s / p->pos_lag_s) : 0.0;
     m->speed_beta = p->speed_lag_s > 0 ? exp(-period_s / p->speed_lag_s) : 0.0;
     m->adc_max = (double)((1u << p->pos_adc_bits) - 1u);
@@ -278,7 +280,8 @@ void egr_plant_state_init(const egr_plant_model_t *m, egr_plant_state_t *s,
     s->dir = 1;
     kin_exact(m, s);
     s->spring_Nm = s->spring_el;
-    s->pos_filt_pct = egr_plant_position_pct(m, s->theta);
+    s->pos_true_pct = egr_plant_position_pct(m, s->theta);
+    s->pos_filt_pct = s->pos_true_pct;
     uint64_t x = seed;
     s->rng[0] = splitmix64(&x);
     s->rng[1] = splitmix64(&x);
@@ -408,6 +411,25 @@ void egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s, double dut
     if (duty < -1.0) duty = -1.0;
     if (duty != duty) duty = 0.0;
     const double v = duty * m->p.vbat_V;
+    if (s->stuck && m->p.friction_model != EGR_FRICTION_LUGRE) {
+        /* Stuck for the whole period if the applied torque is inside the
+         * capacity at both ends: i(t) is monotonic over the period, so this
+         * is exactly the sub-step-by-sub-step check, at a fraction of the cost. */
+        double i1 = m->ai_period * s->i + m->bi_period * v;
+        double k = m->p.kt_Nm_per_A, base = s->spring_el + TL_Nm;
+        double ta0 = k * s->i - base, ta1 = k * i1 - base;
+        int at_lo = s->theta <= 0.0, at_hi = s->theta >= m->theta_max;
+        double hi = at_hi ? INFINITY : s->cap, lo = at_lo ? -INFINITY : -s->cap;
+        if (ta0 <= hi && ta0 >= lo && ta1 <= hi && ta1 >= lo) {
+            s->i = i1;
+            s->friction_Nm = ta1 > s->cap ? s->cap : (ta1 < -s->cap ? -s->cap : ta1);
+            s->spring_Nm = s->spring_el;
+            s->t += m->period_s;
+            s->pos_filt_pct = s->pos_true_pct + m->pos_beta * (s->pos_filt_pct - s->pos_true_pct);
+            s->speed_filt = m->speed_beta * s->speed_filt;
+            return;
+        }
+    }
     for (int k = 0; k < m->substeps; k++) {
         if (m->p.friction_model == EGR_FRICTION_LUGRE) lugre_substep(m, s, v, TL_Nm);
         else if (s->stuck) stuck_substep(m, s, v, TL_Nm);
@@ -418,8 +440,8 @@ void egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s, double dut
     s->s_phi *= n;
     s->c_phi *= n;
     s->t += m->period_s;
-    double pos = m->pct_per_m * (m->r_m * (m->cos_thL0 - s->c_phi));
-    s->pos_filt_pct = pos + m->pos_beta * (s->pos_filt_pct - pos);
+    s->pos_true_pct = m->pct_per_m * (m->r_m * (m->cos_thL0 - s->c_phi));
+    s->pos_filt_pct = s->pos_true_pct + m->pos_beta * (s->pos_filt_pct - s->pos_true_pct);
     s->speed_filt = s->w + m->speed_beta * (s->speed_filt - s->w);
 }
 
@@ -446,7 +468,7 @@ void egr_plant_record(const egr_plant_model_t *m, const egr_plant_state_t *s,
     if (rec->theta_rad) rec->theta_rad[k] = s->theta;
     if (rec->speed_rpm) rec->speed_rpm[k] = s->w / RPM_TO_RADPS;
     if (rec->position_pct)
-        rec->position_pct[k] = m->pct_per_m * (m->r_m * (m->cos_thL0 - s->c_phi));
+        rec->position_pct[k] = s->pos_true_pct;
     if (rec->position_meas_pct) rec->position_meas_pct[k] = sens->position_meas_pct;
     if (rec->stuck) rec->stuck[k] = (uint8_t)s->stuck;
     if (rec->friction_Nm) rec->friction_Nm[k] = s->friction_Nm;

@@ -140,13 +140,19 @@ def build_parser() -> argparse.ArgumentParser:
     ramp.add_argument("--out", default="out/ramp", help="output folder")
     ramp.set_defaults(func=cmd_ramp)
 
-    for register in _EXTRA_COMMANDS:
+    for register in _extra_commands():
         register(sub)
     return ap
 
 
-# Later modules add subcommands here (simulate, paper, identify, ...).
-_EXTRA_COMMANDS: list[Callable[[Any], None]] = []
+# Modules that add subcommands: each has register(subparsers).
+COMMAND_MODULES: list[str] = ["egrctl.cmd_sim"]
+
+
+def _extra_commands() -> list[Callable[[Any], None]]:
+    import importlib
+
+    return [importlib.import_module(name).register for name in COMMAND_MODULES]
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,0 +1,41 @@
+/* Software-in-the-loop: the float32 firmware against the double plant, the
+ * whole closed loop in C, one call per run.
+ *
+ * Period k: sample the sensors, run one 20 kHz firmware tick, record, then
+ * hold the commanded bridge voltage over the period (zero-order hold).
+ */
+#ifndef EGR_SIL_H
+#define EGR_SIL_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include "egr_plant.h"
+#include "egrfw/egrfw.h"
+
+typedef struct {
+    size_t n;                     /* control periods */
+    const double *setpoint_pct;   /* n values, or NULL (mode CURRENT) */
+    const double *current_ref_A;  /* n values for mode CURRENT, or NULL */
+    const double *load_Nm;        /* n values, or NULL */
+    uint8_t speed_valid;          /* bench speed sensor present */
+    uint32_t adc_fault_from;      /* fault injection: from this period the ADC reads adc_fault_value */
+    uint16_t adc_fault_value;     /* (adc_fault_from >= n: no injection) */
+} egr_sil_input_t;
+
+/* Firmware-side channels, one element per period; any may be NULL. */
+typedef struct {
+    double *setpoint_pct;         /* active (clamped) setpoint in the firmware */
+    double *pos_fw_pct;           /* position as the firmware reads it */
+    double *i_ref_A;
+    double *duty;
+    uint32_t *flags;
+    uint8_t *mode;
+    uint8_t *in_band;
+    double *ki_eff;
+} egr_sil_record_t;
+
+int egr_sil_run(const egr_plant_model_t *m, egr_plant_state_t *s, egrfw_ctrl_t *c,
+                const egr_sil_input_t *in, const egr_plant_record_t *prec,
+                const egr_sil_record_t *frec);
+
+#endif

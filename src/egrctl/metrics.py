@@ -1,0 +1,87 @@
+"""The metric definitions (DESIGN section 4), the only place they are computed.
+
+All on the true plant position, in % of stroke, for one step at t0 that holds
+until t1 (the end of the run or the next step).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+HUNTING_PP_PCT = 0.2  # 2 ADC counts
+FINAL_WINDOW_S = 0.1
+PP_WINDOW_S = 1.0
+
+
+def paper_band_pct(setpoint_pct: float) -> float:
+    """The paper's allowable band: 5 % of the reference, with a 0.5 % floor."""
+    return max(0.05 * abs(setpoint_pct), 0.5)
+
+
+@dataclass(frozen=True)
+class Segment:
+    t0: float
+    t1: float
+    setpoint_pct: float
+    start_pct: float
+
+
+def step_metrics(
+    t: np.ndarray,
+    position_pct: np.ndarray,
+    stuck: np.ndarray,
+    seg: Segment,
+    band_pct: float,
+    pp_window_s: float = PP_WINDOW_S,
+) -> dict[str, float | bool | None]:
+    sel = (t >= seg.t0) & (t < seg.t1)
+    ts, x, st = t[sel], position_pct[sel], stuck[sel].astype(int)
+    if ts.size < 2:
+        raise ValueError("segment has fewer than two samples")
+    end = ts[-1]
+    last_final = ts >= end - FINAL_WINDOW_S
+    last_pp = ts >= end - pp_window_s
+    final = float(np.mean(x[last_final]))
+    pp = float(np.ptp(x[last_pp]))
+    hunting = pp > HUNTING_PP_PCT
+    err = x - seg.setpoint_pct
+    outside = np.flatnonzero(np.abs(err) > band_pct)
+    if hunting:
+        settling = None
+    elif outside.size == 0:
+        settling = 0.0
+    elif outside[-1] == ts.size - 1:
+        settling = None
+    else:
+        settling = float(ts[outside[-1] + 1] - seg.t0)
+    direction = np.sign(seg.setpoint_pct - seg.start_pct) or 1.0
+    overshoot = float(max(0.0, np.max(err * direction)))
+    slips = int(np.count_nonzero((st[:-1] == 1) & (st[1:] == 0) & last_pp[1:]))
+    window = min(pp_window_s, end - ts[0]) or 1.0
+    return {
+        "final_pct": final,
+        "steady_error_pct": final - seg.setpoint_pct,
+        "pp_last_1s_pct" if pp_window_s == PP_WINDOW_S else f"pp_last_{pp_window_s:g}s_pct": pp,
+        "hunting": bool(hunting),
+        "settling_time_s": settling,
+        "settling_band_pct": band_pct,
+        "overshoot_pct": overshoot,
+        "slips_per_s": slips / window,
+    }
+
+
+def segments_from_setpoint(t: np.ndarray, setpoint: np.ndarray, start_pct: float) -> list[Segment]:
+    """One segment per constant stretch of the setpoint array."""
+    change = np.flatnonzero(np.diff(setpoint) != 0) + 1
+    starts = np.concatenate(([0], change))
+    ends = np.concatenate((change, [t.size]))
+    segs = []
+    prev = start_pct
+    dt = t[1] - t[0] if t.size > 1 else 0.0
+    for a, b in zip(starts, ends, strict=True):
+        sp = float(setpoint[a])
+        segs.append(Segment(float(t[a]), float(t[b - 1] + dt), sp, prev))
+        prev = sp
+    return segs
