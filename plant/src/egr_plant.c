@@ -463,6 +463,7 @@ void egr_plant_sense(const egr_plant_model_t *m, egr_plant_state_t *s, egr_plant
 void egr_plant_record(const egr_plant_model_t *m, const egr_plant_state_t *s,
                       const egr_plant_sensors_t *sens, const egr_plant_record_t *rec, size_t k)
 {
+    (void)m; /* kept in the signature: records may need model constants */
     if (rec->t) rec->t[k] = s->t;
     if (rec->current_A) rec->current_A[k] = s->i;
     if (rec->theta_rad) rec->theta_rad[k] = s->theta;
