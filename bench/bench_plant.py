@@ -36,7 +36,13 @@ def python_plant(valve: egrctl.Valve, duty: np.ndarray, position_pct: float) -> 
     p = valve.params
     Ad = [[m.Ad[r][k] for k in range(3)] for r in range(3)]
     Bd = [[m.Bd[r][k] for k in range(2)] for r in range(3)]
-    kt, Ts, Tc, B, tcol, n_g = p["kt_Nm_per_A"], p["Ts_Nm"], p["Tc_Nm"], p["B_Nm_s_per_rad"], p["spring_coulomb_Nm"], p["gear_ratio"]
+    kt, Ts, Tc, tcol, n_g = (
+        p["kt_Nm_per_A"],
+        p["Ts_Nm"],
+        p["Tc_Nm"],
+        p["spring_coulomb_Nm"],
+        p["gear_ratio"],
+    )
     r, x0, thl0, gain, ws = m.r_m, m.x0_m, m.thL0, m.spring_gain, m.ws_radps
     i, w = 0.0, 0.0
     from egrctl._native import lib
@@ -113,12 +119,16 @@ def main() -> None:
     py_th = python_plant(valve, duty, 20.0)
     agree = float(np.max(np.abs(c_th - py_th)))
     py_rate = rate(lambda: python_plant(valve, duty, 20.0), py_seconds, repeat=1)
-    print(f"pure-Python step, stick-slip pulses: {py_rate:,.2f} x real time (max |theta_C - theta_py| = {agree:.2e} rad)")
+    print(
+        f"pure-Python step, stick-slip pulses: {py_rate:,.2f} x real time (max |theta_C - theta_py| = {agree:.2e} rad)"
+    )
     print(f"ratio C / Python (stick-slip pulses): {c_rates['stick-slip pulses'] / py_rate:,.0f}")
     target = 3000.0
     worst = min(c_rates.values())
-    print(f"target >= {target:,.0f} x real time: stick-slip {'met' if c_rates['stick-slip pulses'] >= target else 'NOT met'}, "
-          f"worst case ({min(c_rates, key=c_rates.get)}) {worst:,.0f} x")
+    print(
+        f"target >= {target:,.0f} x real time: stick-slip {'met' if c_rates['stick-slip pulses'] >= target else 'NOT met'}, "
+        f"worst case ({min(c_rates, key=c_rates.get)}) {worst:,.0f} x"
+    )
 
 
 if __name__ == "__main__":

@@ -58,7 +58,9 @@ def test_breakaway_from_closed_stop_adds_spring_preload(valve):
     res = egrctl.breakaway(ramp, valve)
     preload = d["spring_A"][0]
     assert preload == pytest.approx(1.0, abs=0.05)
-    assert res["breakaway_current_A"] == pytest.approx(preload + d["static_friction_with_spring_coulomb_A"][0], rel=0.02)
+    assert res["breakaway_current_A"] == pytest.approx(
+        preload + d["static_friction_with_spring_coulomb_A"][0], rel=0.02
+    )
     # and the static friction part alone is Ts plus the spring Coulomb part
     assert res["static_friction_A"] == pytest.approx(d["static_friction_with_spring_coulomb_A"][0], rel=0.02)
 
@@ -73,8 +75,13 @@ def test_closing_breakaway_is_negative_and_symmetric(valve):
 
 def frictionless(valve):
     return valve.with_params(
-        Ts_Nm=0.0, Tc_Nm=0.0, B_Nm_s_per_rad=0.0, spring_stiffness_N_per_mm=0.0, spring_preload_mm=0.0,
-        spring_coulomb_Nm=0.0, current_noise_A=0.0,
+        Ts_Nm=0.0,
+        Tc_Nm=0.0,
+        B_Nm_s_per_rad=0.0,
+        spring_stiffness_N_per_mm=0.0,
+        spring_preload_mm=0.0,
+        spring_coulomb_Nm=0.0,
+        current_noise_A=0.0,
     )
 
 

@@ -7,12 +7,12 @@ identified from bench logs and stored as TOML (`load_calibration`).
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import tomllib
 
 from .errors import EgrctlError
 from .valve import Valve
@@ -156,6 +156,13 @@ def load_calibration(path: str | Path) -> Calibration:
             raise EgrctlError(f"{where}: [friction] {key} must be a number in [{lo:g}, {hi:g}], got {v!r}")
         vals[key] = float(v)
     return Calibration(
-        pos, op, cl, vals["static_opening_A"], vals["static_closing_A"], vals["coulomb_A"],
-        vals["viscous_A_per_rpm"], vals["stribeck_velocity_rpm"], source=str(doc.get("source", where)),
+        pos,
+        op,
+        cl,
+        vals["static_opening_A"],
+        vals["static_closing_A"],
+        vals["coulomb_A"],
+        vals["viscous_A_per_rpm"],
+        vals["stribeck_velocity_rpm"],
+        source=str(doc.get("source", where)),
     )

@@ -76,7 +76,10 @@ def cmd_valve_show(args: argparse.Namespace) -> int:
         ("no-load speed", f"{d['no_load_speed_rpm']:.0f} rpm at {valve.params['vbat_V']:g} V"),
         ("tau_e / tau_m", f"{d['tau_e_ms']:.3f} ms / {d['tau_m_ms']:.3f} ms"),
         ("spring A-eq", "  ".join(f"{k}%: {v:.2f}" for k, v in sp.items())),
-        ("static friction", f"{d['static_friction_A']:.2f} A-eq  (+ spring Coulomb {d['spring_coulomb_A']:.2f} A-eq x sin)"),
+        (
+            "static friction",
+            f"{d['static_friction_A']:.2f} A-eq  (+ spring Coulomb {d['spring_coulomb_A']:.2f} A-eq x sin)",
+        ),
         ("Coulomb friction", f"{d['coulomb_friction_A']:.2f} A-eq"),
         ("breakaway current", f"closed stop (0 %): {ba[0]:.2f} A   mid-stroke (50 %): {ba[50]:.2f} A"),
         ("", "(0 %: spring preload + Ts + spring Coulomb; 50 %: spring + Ts + spring Coulomb)"),

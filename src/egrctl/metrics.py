@@ -1,7 +1,16 @@
 """The metric definitions (DESIGN section 4), the only place they are computed.
 
 All on the true plant position, in % of stroke, for one step at t0 that holds
-until t1 (the end of the run or the next step).
+until t1 (the end of the run or the next step):
+
+- final_pct: mean over the last 0.1 s; steady_error_pct = final_pct - setpoint;
+- pp_last_1s_pct: peak-to-peak over the last 1 s (pp_window_s); hunting when > 0.2 %;
+- settling_time_s: from t0 until the position stays inside +-band_pct to the end
+  (null if it never does, or if hunting); the band used is settling_band_pct;
+- overshoot_pct: largest excursion past the setpoint in the step direction;
+- slips_per_s: stick-to-slip transitions per second over the pp window;
+- rest_time_s: from t0 until the valve last moved (null if still moving in the
+  last 0.1 s): how long stick-slip ratcheting goes on.
 """
 
 from __future__ import annotations
@@ -59,6 +68,13 @@ def step_metrics(
     direction = np.sign(seg.setpoint_pct - seg.start_pct) or 1.0
     overshoot = float(max(0.0, np.max(err * direction)))
     slips = int(np.count_nonzero((st[:-1] == 1) & (st[1:] == 0) & last_pp[1:]))
+    moving = np.flatnonzero(st == 0)
+    if moving.size == 0:
+        rest = 0.0
+    elif ts[moving[-1]] >= end - FINAL_WINDOW_S:
+        rest = None  # still moving at the end
+    else:
+        rest = float(ts[moving[-1] + 1] - seg.t0)
     window = min(pp_window_s, end - ts[0]) or 1.0
     return {
         "final_pct": final,
@@ -69,6 +85,7 @@ def step_metrics(
         "settling_band_pct": band_pct,
         "overshoot_pct": overshoot,
         "slips_per_s": slips / window,
+        "rest_time_s": rest,
     }
 
 

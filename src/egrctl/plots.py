@@ -50,3 +50,63 @@ def plot_ramp(ramp: dict[str, np.ndarray], res: dict[str, float], path: Path, ti
     fig.suptitle(title)
     fig.tight_layout()
     return _save(fig, path)
+
+
+def _response_axes(ax: np.ndarray, a: dict[str, np.ndarray], label: str, color: str) -> None:
+    t = a["t"]
+    ax[0].plot(t, a["position_pct"], color=color, lw=1.2, label=f"{label}: position")
+    ax[0].plot(t, a["setpoint_pct"], color="k", ls="--", lw=0.8)
+    ax[1].plot(t, a["current_meas_A"], color=color, lw=0.4, alpha=0.5)
+    ax[1].plot(t, a["current_ref_A"], color=color, lw=1.0, label=f"{label}: current reference")
+
+
+def _finish(fig: plt.Figure, ax: np.ndarray, title: str) -> None:
+    ax[0].set_ylabel("position [%]")
+    ax[1].set_ylabel("current [A]")
+    ax[-1].set_xlabel("time [s]")
+    for a in ax:
+        a.grid(alpha=0.3)
+        a.legend(loc="best", fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+
+
+def plot_response(a: dict[str, np.ndarray], path: Path, title: str, metrics: dict | None = None) -> Path:
+    """Position and setpoint, current reference and measurement, speed."""
+    fig, ax = plt.subplots(3, 1, figsize=(9, 7.5), sharex=True)
+    _response_axes(ax, a, "true", "tab:blue")
+    ax[0].plot(a["t"], a["position_meas_pct"], color="tab:orange", lw=0.6, alpha=0.8, label="measured")
+    ax[2].plot(a["t"], a["speed_rpm"], color="purple", lw=0.8, label="motor speed")
+    ax[2].set_ylabel("speed [rpm]")
+    if metrics:
+        st = metrics.get("settling_time_s")
+        ax[0].set_title(
+            f"final {metrics['final_pct']:.2f} %, pp(1 s) {metrics['pp_last_1s_pct']:.2f} %, "
+            f"settling {'-' if st is None else f'{st:.3f} s'}",
+            fontsize=9,
+        )
+    _finish(fig, ax, title)
+    return _save(fig, path)
+
+
+def plot_fig9(a10: dict[str, np.ndarray], a100: dict[str, np.ndarray], path: Path) -> Path:
+    """Fig. 9: proposed controller, 0 -> 10 % (a) and 0 -> 100 % (b)."""
+    fig, ax = plt.subplots(2, 2, figsize=(12, 6.5), sharex="col")
+    for col, (a, name) in enumerate(((a10, "(a) 0 -> 10 %"), (a100, "(b) 0 -> 100 %"))):
+        _response_axes(ax[:, col], a, "proposed", "tab:blue")
+        ax[0, col].set_title(name)
+        _finish(fig, ax[:, col], "Fig. 9: proposed controller")
+    ax[0, 1].set_xlim(0, 0.5)
+    return _save(fig, path)
+
+
+def plot_fig10(conv: dict[str, np.ndarray], prop: dict[str, np.ndarray], path: Path) -> Path:
+    """Fig. 10: 0 -> 80 %, conventional P-PI (a) beside proposed (b)."""
+    fig, ax = plt.subplots(2, 2, figsize=(12, 6.5), sharex=True, sharey="row")
+    for col, (a, name, color) in enumerate(
+        ((conv, "(a) conventional P-PI", "tab:red"), (prop, "(b) proposed", "tab:blue"))
+    ):
+        _response_axes(ax[:, col], a, name.split(") ")[1], color)
+        ax[0, col].set_title(name)
+        _finish(fig, ax[:, col], "Fig. 10: 0 -> 80 %")
+    return _save(fig, path)

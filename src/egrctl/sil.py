@@ -43,7 +43,9 @@ def setpoint_array(setpoint: Any, n: int) -> np.ndarray:
     elif isinstance(setpoint, np.ndarray):
         raise EgrctlError(f"setpoint array has {setpoint.size} samples, expected {n} (one per 50 us period)")
     else:
-        raise EgrctlError(f"setpoint must be a number, a list of (time, %) steps or an array, got {type(setpoint).__name__}")
+        raise EgrctlError(
+            f"setpoint must be a number, a list of (time, %) steps or an array, got {type(setpoint).__name__}"
+        )
     if not np.all(np.isfinite(arr)):
         raise EgrctlError("setpoint contains NaN or infinite values")
     if np.any((arr < 0) | (arr > 100)):
@@ -134,7 +136,13 @@ def simulate(
     t = arrays["t"]
     segs = segments_from_setpoint(t, sp, start)
     seg_metrics = [
-        step_metrics(t, arrays["position_pct"], arrays["stuck"], s, paper_band_pct(s.setpoint_pct) if band_pct is None else band_pct)
+        step_metrics(
+            t,
+            arrays["position_pct"],
+            arrays["stuck"],
+            s,
+            paper_band_pct(s.setpoint_pct) if band_pct is None else band_pct,
+        )
         for s in segs
     ]
     metrics = dict(seg_metrics[-1])
@@ -146,7 +154,11 @@ def simulate(
         wall_seconds=wall,
         flags=int(fw["flags"][-1]),
     )
-    return {"arrays": arrays, "metrics": metrics, "segments": [dict(m, t0=s.t0, setpoint_pct=s.setpoint_pct) for s, m in zip(segs, seg_metrics, strict=True)]}
+    return {
+        "arrays": arrays,
+        "metrics": metrics,
+        "segments": [dict(m, t0=s.t0, setpoint_pct=s.setpoint_pct) for s, m in zip(segs, seg_metrics, strict=True)],
+    }
 
 
 def segment(t0: float, t1: float, setpoint_pct: float, start_pct: float) -> Segment:

@@ -8,10 +8,11 @@ is used by the controllers (`i_max_A`).
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+import tomllib
 
 from .errors import EgrctlError
 

@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# Installs everything egrctl needs on a fresh Debian machine, idempotently:
+# Debian packages (compilers, cross toolchain, cmocka, cppcheck) when missing,
+# then a Python venv in .venv with egrctl built from source (C plant, firmware, SIL).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+need=()
+command -v cc >/dev/null || need+=(build-essential)
+command -v cmake >/dev/null || need+=(cmake)
+command -v arm-none-eabi-gcc >/dev/null || need+=(gcc-arm-none-eabi)
+[ -e /usr/lib/arm-none-eabi/newlib/libc.a ] || [ -e /usr/lib/arm-none-eabi/lib/libc.a ] || need+=(libnewlib-arm-none-eabi)
+command -v cppcheck >/dev/null || need+=(cppcheck)
+command -v valgrind >/dev/null || need+=(valgrind)
+[ -e /usr/include/cmocka.h ] || need+=(libcmocka-dev)
+if [ ${#need[@]} -gt 0 ]; then
+  echo "setup: installing Debian packages: ${need[*]}"
+  SUDO=""; [ "$(id -u)" = 0 ] || SUDO=sudo
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${need[@]}" >/dev/null
+fi
+
+PY=${PYTHON:-python3}
+if [ ! -x .venv/bin/python ]; then
+  echo "setup: creating .venv"
+  "$PY" -m venv .venv
+fi
+.venv/bin/python -m pip install -q --upgrade pip
+.venv/bin/python -m pip install -q scikit-build-core cffi
+# No build isolation: the build deps are in the venv, and the CMake build dir is reused.
+.venv/bin/python -m pip install -q --no-build-isolation -e ".[test]"
+echo "setup: ready ($(.venv/bin/egrctl --version))"

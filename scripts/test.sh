@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# The whole test suite: firmware unit tests (ctest), Cortex-M4F cross-build and
+# size/double/malloc check, cppcheck, ruff, then pytest (plant physics, SIL,
+# paper claims, CLI errors). Exits non-zero on any failure, or if no test ran.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+
+echo "== firmware unit tests (host, cmocka)"
+cmake -S firmware -B build/fw -DEGRFW_BUILD_TESTS=ON -DCMAKE_BUILD_TYPE=Debug >/dev/null
+cmake --build build/fw -j2 >/dev/null
+ctest --test-dir build/fw --output-on-failure --no-tests=error
+
+echo "== firmware cross-build for Cortex-M4F"
+bash firmware/target/check_target.sh
+
+echo "== cppcheck (firmware, plant, SIL)"
+cppcheck --quiet --error-exitcode=1 --enable=warning,portability,performance --std=c99 \
+  -I firmware/include -I plant/include -I sil/include firmware/src plant/src sil/src
+
+echo "== ruff"
+.venv/bin/ruff check src tests bench
+
+echo "== pytest"
+.venv/bin/python -m pytest -q -n 2 "$@"

@@ -1,0 +1,324 @@
+"""`egrctl simulate` and `egrctl paper`: closed-loop SIL runs, the paper's experiments."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .cli import finite_float, write_json
+from .errors import EgrctlError
+from .plant import breakaway, current_ramp, derived
+from .valve import Valve, load_valve
+
+# Experiments of the paper (DESIGN section 3)
+FIG9_DURATION_S = 10.0
+FIG10_DURATION_S = 5.0
+PAPER = {
+    "static_friction_A": 10.4,
+    "coulomb_friction_A": 0.8,
+    "stribeck_velocity_rpm": 20.0,
+    "fig10_proposed_final_pct": 83.4,
+    "fig10_proposed_error_pct": 3.4,
+}
+
+
+def parse_options(pairs: list[str] | None) -> dict[str, float]:
+    out: dict[str, float] = {}
+    for item in pairs or []:
+        key, sep, val = item.partition("=")
+        if not sep or not key:
+            raise EgrctlError(f"--set expects NAME=VALUE, got {item!r}")
+        try:
+            out[key.strip()] = float(val)
+        except ValueError:
+            raise EgrctlError(f"--set {key}: not a number: {val!r}") from None
+    return out
+
+
+def parse_steps(text: str) -> list[tuple[float, float]]:
+    """'0:10,1:30,2:80' -> [(0, 10), (1, 30), (2, 80)] (time s : setpoint %)."""
+    steps = []
+    for part in text.split(","):
+        t, sep, v = part.partition(":")
+        try:
+            if not sep:
+                raise ValueError
+            steps.append((float(t), float(v)))
+        except ValueError:
+            raise EgrctlError(f"--steps expects TIME:PCT[,TIME:PCT...], got {part!r}") from None
+    return steps
+
+
+LOG_CHANNELS = {
+    # log name: (array key, unit)
+    "time_s": ("t", "s"),
+    "setpoint_pct": ("setpoint_pct", "%"),
+    "position_pct": ("position_meas_pct", "%"),
+    "position_true_pct": ("position_pct", "%"),
+    "current_A": ("current_meas_A", "A"),
+    "current_true_A": ("current_A", "A"),
+    "current_ref_A": ("current_ref_A", "A"),
+    "duty": ("duty", "1"),
+    "speed_rpm": ("speed_meas_rpm", "rpm"),
+    "speed_true_rpm": ("speed_rpm", "rpm"),
+    "stuck": ("stuck", "1"),
+    "flags": ("flags", "1"),
+}
+
+
+def write_log(path: Path, arrays: dict[str, np.ndarray], vbat_V: float, every: int = 1) -> Path:
+    """CSV or ASAM MDF4 (by extension) with the documented channel names."""
+    chans = {name: np.asarray(arrays[key])[::every] for name, (key, _) in LOG_CHANNELS.items()}
+    chans["vbat_V"] = np.full(chans["time_s"].size, vbat_V)
+    units = {name: unit for name, (_, unit) in LOG_CHANNELS.items()} | {"vbat_V": "V"}
+    suffix = path.suffix.lower()
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if suffix == ".csv":
+            with path.open("w", newline="") as fh:
+                w = csv.writer(fh)
+                w.writerow(chans.keys())
+                w.writerows(zip(*(c.tolist() for c in chans.values()), strict=True))
+        elif suffix in (".mf4", ".mdf"):
+            from asammdf import MDF, Signal
+
+            t = chans["time_s"]
+            sigs = [
+                Signal(np.asarray(v, dtype=float), t, name=k, unit=units[k]) for k, v in chans.items() if k != "time_s"
+            ]
+            mdf = MDF(version="4.10")
+            mdf.append(sigs, comment="egrctl SIL run")
+            mdf.save(path, overwrite=True)
+        else:
+            raise EgrctlError(f"log file must end in .csv or .mf4, got {path.name}")
+    except OSError as e:
+        raise EgrctlError(f"cannot write log {path}: {e.strerror}") from None
+    return path
+
+
+def _load_cal(path: str | None) -> Any:
+    if path is None:
+        return None
+    from .calibration import load_calibration
+
+    return load_calibration(path)
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from .plots import plot_response
+    from .sil import simulate
+
+    valve = load_valve(args.valve)
+    if args.log_every < 1:
+        raise EgrctlError(f"--log-every must be >= 1, got {args.log_every}")
+    if args.steps and args.setpoint is not None:
+        raise EgrctlError("give either --setpoint or --steps, not both")
+    if args.steps:
+        setpoint: Any = parse_steps(args.steps)
+    elif args.setpoint is not None:
+        setpoint = args.setpoint
+    else:
+        raise EgrctlError("--setpoint PCT (or --steps) is required")
+    res = simulate(
+        valve,
+        args.controller,
+        setpoint,
+        args.duration,
+        from_pct=args.from_pct,
+        options=parse_options(args.set),
+        calibration=_load_cal(args.calibration),
+        seed=args.seed,
+        substeps=args.substeps,
+    )
+    m = res["metrics"]
+    out = dict(m, valve=valve.name, segments=res["segments"])
+    if args.json:
+        write_json(args.json, out)
+    if args.plot:
+        plot_response(res["arrays"], Path(args.plot), f"{valve.name}: {args.controller}", m)
+    if args.log:
+        write_log(Path(args.log), res["arrays"], valve.params["vbat_V"], every=args.log_every)
+    st = "null" if m["settling_time_s"] is None else f"{m['settling_time_s']:.3f} s"
+    print(
+        f"{args.controller} {m['from_pct']:g} -> {m['setpoint_pct']:g} %: final {m['final_pct']:.2f} % "
+        f"(error {m['steady_error_pct']:+.2f} %), pp last 1 s {m['pp_last_1s_pct']:.2f} %, "
+        f"hunting {'yes' if m['hunting'] else 'no'}, settling {st} (band {m['settling_band_pct']:g} %), "
+        f"{m['sim_seconds'] / max(m['wall_seconds'], 1e-9):,.0f}x real time"
+    )
+    return 0
+
+
+# ---------------------------------------------------------------- paper
+
+
+def run_paper(valve: Valve, seed: int = 0) -> tuple[dict[str, Any], dict[str, Any]]:
+    """All experiments of DESIGN section 3; returns (metrics, arrays per experiment)."""
+    from .sil import simulate
+
+    d = derived(valve)
+    metrics: dict[str, Any] = {}
+    arrays: dict[str, Any] = {}
+    for key, pos in (("fig4", 0.0), ("fig4_mid_stroke", 50.0)):
+        ramp = current_ramp(valve, position_pct=pos, rate_A_per_s=10.0, seed=seed)
+        res = breakaway(ramp, valve)
+        res["position_pct"] = pos
+        res["expected_static_friction_A"] = d["static_friction_with_spring_coulomb_A"][int(pos)]
+        metrics[key], arrays[key] = res, ramp
+    runs = {
+        "fig9_10": ("proposed", 10.0, FIG9_DURATION_S),
+        "fig9_100": ("proposed", 100.0, FIG9_DURATION_S),
+        "fig10_conventional": ("conventional", 80.0, FIG10_DURATION_S),
+        "fig10_proposed": ("proposed", 80.0, FIG10_DURATION_S),
+    }
+    for key, (ctl, sp, dur) in runs.items():
+        r = simulate(valve, ctl, sp, dur, seed=seed)
+        metrics[key] = r["metrics"]
+        arrays[key] = r["arrays"]
+    metrics["fig10_conventional"]["pp_first_half_pct"] = _pp_window(arrays["fig10_conventional"], 1.5, 2.5)
+    return metrics, arrays
+
+
+def _pp_window(a: dict[str, np.ndarray], t0: float, t1: float) -> float:
+    sel = (a["t"] >= t0) & (a["t"] < t1)
+    return float(np.ptp(a["position_pct"][sel]))
+
+
+def _fmt(x: Any, unit: str = "", nd: int = 2) -> str:
+    if x is None:
+        return "never (null)"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    return f"{x:.{nd}f}{unit}"
+
+
+def paper_report(valve: Valve, m: dict[str, Any]) -> str:
+    f4, f4m = m["fig4"], m["fig4_mid_stroke"]
+    c, p = m["fig10_conventional"], m["fig10_proposed"]
+    p10, p100 = m["fig9_10"], m["fig9_100"]
+    rows = [
+        (
+            "Fig. 4: static friction at 0 % (peak - spring)",
+            f"{PAPER['static_friction_A']} A",
+            f"{_fmt(f4['static_friction_A'], ' A')} (raw peak {_fmt(f4['breakaway_current_A'], ' A')}; "
+            f"model Ts + spring Coulomb = {_fmt(f4['expected_static_friction_A'], ' A')})",
+        ),
+        (
+            "Fig. 4: static friction at mid-stroke",
+            "(not measured)",
+            f"{_fmt(f4m['static_friction_A'], ' A')} (model {_fmt(f4m['expected_static_friction_A'], ' A')})",
+        ),
+        (
+            "Fig. 4: Coulomb friction at the Stribeck velocity",
+            "0.8 A at 20 rpm",
+            f"{valve.params['Tc_Nm'] / valve.params['kt_Nm_per_A']:.2f} A (valve file; identified by `egrctl identify`)",
+        ),
+        (
+            "Fig. 9: proposed 0 -> 100 %",
+            "fast",
+            f"settles in {_fmt(p100['settling_time_s'], ' s', 3)} (band {p100['settling_band_pct']:g} %), "
+            f"comes to rest after {_fmt(p100['rest_time_s'], ' s', 3)}",
+        ),
+        (
+            "Fig. 9: proposed 0 -> 10 %",
+            "much longer than 100 %",
+            f"comes to rest after {_fmt(p10['rest_time_s'], ' s')} of stick-slip steps, final {_fmt(p10['final_pct'], ' %')}, "
+            f"settling (band {p10['settling_band_pct']:g} %) {_fmt(p10['settling_time_s'], ' s')}",
+        ),
+        (
+            "Fig. 10: conventional 0 -> 80 %",
+            "vibrates, never settles",
+            f"hunting {_fmt(c['hunting'])}: pp {_fmt(c['pp_last_1s_pct'], ' %')} in the last 1 s, "
+            f"{_fmt(c['pp_first_half_pct'], ' %')} at 1.5-2.5 s, {c['slips_per_s']:.0f} slips/s",
+        ),
+        (
+            "Fig. 10: proposed 0 -> 80 %",
+            f"{PAPER['fig10_proposed_final_pct']} % (error {PAPER['fig10_proposed_error_pct']} %), no vibration",
+            f"{_fmt(p['final_pct'], ' %')} (error {p['steady_error_pct']:+.2f} %), pp {_fmt(p['pp_last_1s_pct'], ' %', 3)}, "
+            f"hunting {_fmt(p['hunting'])}",
+        ),
+    ]
+    lines = [
+        f"# egrctl vs the paper, valve `{valve.name}`",
+        "",
+        "SIL: the float32 firmware against the C plant (20 kHz current loop, 2 kHz position loop, "
+        "4 plant sub-steps per 50 us). Metrics on the true position (DESIGN section 4); settling bands are "
+        "the paper's allowable band, 5 % of the reference with a 0.5 % floor.",
+        "",
+        "| experiment | paper | egrctl |",
+        "|---|---|---|",
+        *[f"| {a} | {b} | {cc} |" for a, b, cc in rows],
+        "",
+        "Figures: fig4.png, fig4_mid_stroke.png, fig9.png, fig10.png. All numbers: metrics.json.",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def cmd_paper(args: argparse.Namespace) -> int:
+    from .plots import plot_fig9, plot_fig10, plot_ramp
+
+    valve = load_valve(args.valve)
+    out = Path(args.out)
+    metrics, arrays = run_paper(valve, seed=args.seed)
+    plot_ramp(arrays["fig4"], metrics["fig4"], out / "fig4.png", f"Fig. 4: current ramp at 0 % ({valve.name})")
+    plot_ramp(
+        arrays["fig4_mid_stroke"],
+        metrics["fig4_mid_stroke"],
+        out / "fig4_mid_stroke.png",
+        f"Fig. 4 at mid-stroke ({valve.name})",
+    )
+    plot_fig9(arrays["fig9_10"], arrays["fig9_100"], out / "fig9.png")
+    plot_fig10(arrays["fig10_conventional"], arrays["fig10_proposed"], out / "fig10.png")
+    write_json(out / "metrics.json", metrics)
+    report = paper_report(valve, metrics)
+    try:
+        (out / "report.md").write_text(report)
+    except OSError as e:
+        raise EgrctlError(f"cannot write {out / 'report.md'}: {e.strerror}") from None
+    print(report)
+    print(f"wrote {out}/metrics.json, report.md and figures")
+    return 0
+
+
+# ---------------------------------------------------------------- parser
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    from .cli import _valve_arg
+
+    _valve_arg(p)
+    p.add_argument("--seed", type=int, default=0, help="current-noise seed (0)")
+
+
+def register(sub: Any) -> None:
+    from .tuning import CONTROLLERS
+
+    s = sub.add_parser("simulate", help="closed-loop SIL run of one controller")
+    _common(s)
+    s.add_argument("--controller", default="proposed", help=f"one of {', '.join(CONTROLLERS)} (proposed)")
+    s.add_argument("--setpoint", type=finite_float, default=None, help="target position in %%")
+    s.add_argument("--steps", default=None, help="setpoint steps TIME:PCT[,TIME:PCT...] instead of --setpoint")
+    s.add_argument("--from", dest="from_pct", type=finite_float, default=0.0, help="start position in %% (0)")
+    s.add_argument("--duration", type=finite_float, default=2.0, help="simulated seconds (2)")
+    s.add_argument(
+        "--set",
+        action="append",
+        metavar="NAME=VALUE",
+        help="firmware option, e.g. proposed.kp_A_per_pct=4 (repeatable)",
+    )
+    s.add_argument("--calibration", default=None, help="calibration TOML from `egrctl identify`")
+    s.add_argument("--substeps", type=int, default=4, help="plant sub-steps per 50 us period (4)")
+    s.add_argument("--json", default=None, help="write metrics JSON here")
+    s.add_argument("--plot", default=None, help="write a PNG plot here")
+    s.add_argument("--log", default=None, help="write a log here (.csv or .mf4)")
+    s.add_argument("--log-every", type=int, default=1, help="log every N-th 50 us sample (1)")
+    s.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("paper", help="reproduce the paper's Figs. 4, 9 and 10 with a report")
+    _common(p)
+    p.add_argument("--out", default="out/paper", help="output folder (out/paper)")
+    p.set_defaults(func=cmd_paper)
