@@ -4,17 +4,21 @@ and of a straightforward pure-Python step of the same model, measured in one run
     .venv/bin/python bench/bench_plant.py
 
 Timing is noisy on a shared machine: the ratio measured in the same run is the figure.
+The C figure times the C loop alone (one call, no recording); the scenarios span
+holding still (the common case for a valve) to never stopping (the worst case).
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 
 import numpy as np
 
 import egrctl
-from egrctl.plant import PERIOD_S, c_model
+from egrctl._native import ffi, lib
+from egrctl.plant import PERIOD_S, c_model, c_state
 from egrctl.valve import default_valve
 
 
@@ -27,81 +31,98 @@ def scenarios(valve: egrctl.Valve, seconds: float) -> dict[str, np.ndarray]:
     stick_slip = np.where((t % 2.0) < 1.0, np.where(pulse, 17.0, 5.0), np.where(pulse, -8.0, 5.0)) * to_duty
     moving = 0.6 * np.sign(np.sin(2 * math.pi * t / 0.25))  # never stops: worst case
     holding = np.full(n, 6.0 * to_duty)
-    return {"stick-slip pulses": stick_slip, "always moving": moving, "holding": holding}
+    return {"holding": holding, "stick-slip pulses": stick_slip, "always moving": moving}
 
 
-def python_plant(valve: egrctl.Valve, duty: np.ndarray, position_pct: float) -> np.ndarray:
-    """The same Karnopp plant, one sub-step at a time in plain Python."""
-    m = c_model(valve)
-    p = valve.params
-    Ad = [[m.Ad[r][k] for k in range(3)] for r in range(3)]
-    Bd = [[m.Bd[r][k] for k in range(2)] for r in range(3)]
-    kt, Ts, Tc, tcol, n_g = (
-        p["kt_Nm_per_A"],
-        p["Ts_Nm"],
-        p["Tc_Nm"],
-        p["spring_coulomb_Nm"],
-        p["gear_ratio"],
-    )
-    r, x0, thl0, gain, ws = m.r_m, m.x0_m, m.thL0, m.spring_gain, m.ws_radps
-    i, w = 0.0, 0.0
-    from egrctl._native import lib
+class PyPlant:
+    """The same Karnopp plant, one sub-step at a time in plain Python (its constants from the C model)."""
 
-    th = lib.egr_plant_theta_from_pct(m, position_pct)
-    stuck, direction = True, 1.0
-    out = np.empty(duty.size)
+    def __init__(self, valve: egrctl.Valve, position_pct: float) -> None:
+        self.m = m = c_model(valve)
+        p = valve.params
+        self.Ad = [[m.Ad[r][k] for k in range(3)] for r in range(3)]
+        self.Bd = [[m.Bd[r][k] for k in range(2)] for r in range(3)]
+        self.kt, self.Ts, self.Tc = p["kt_Nm_per_A"], p["Ts_Nm"], p["Tc_Nm"]
+        self.tcol, self.n_g, self.vbat = p["spring_coulomb_Nm"], p["gear_ratio"], p["vbat_V"]
+        self.i = self.w = 0.0
+        self.th = lib.egr_plant_theta_from_pct(m, position_pct)
+        self.stuck, self.direction = True, 1.0
 
-    def spring(theta: float) -> tuple[float, float]:
-        phi = theta / n_g + thl0
+    def spring(self, theta: float) -> tuple[float, float]:
+        m = self.m
+        phi = theta / self.n_g + m.thL0
         s = math.sin(phi)
-        return gain * s * (r * (math.cos(thl0) - math.cos(phi)) + x0), s
+        return m.spring_gain * s * (m.r_m * (m.cos_thL0 - math.cos(phi)) + m.x0_m), s
 
-    def level(speed: float) -> float:
-        q = speed / ws
-        return Tc + (Ts - Tc) * math.exp(-q * q)
+    def level(self, speed: float) -> float:
+        q = speed / self.m.ws_radps
+        return self.Tc + (self.Ts - self.Tc) * math.exp(-q * q)
 
-    def lin(i: float, w: float, th: float, v: float, tn: float) -> list[float]:
-        return [Ad[k][0] * i + Ad[k][1] * w + Ad[k][2] * th + Bd[k][0] * v + Bd[k][1] * tn for k in range(3)]
+    def lin(self, v: float, tn: float) -> list[float]:
+        A, B = self.Ad, self.Bd
+        return [A[k][0] * self.i + A[k][1] * self.w + A[k][2] * self.th + B[k][0] * v + B[k][1] * tn for k in range(3)]
 
-    for k, d in enumerate(duty):
-        v = d * p["vbat_V"]
+    def step(self, duty: float) -> None:
+        m, v = self.m, duty * self.vbat
         for _ in range(m.substeps):
-            el, s = spring(th)
-            if stuck:
-                ta = kt * i - el
-                cap = Ts + tcol * s
-                if abs(ta) <= cap or (th <= 0 and ta < 0) or (th >= m.theta_max and ta > 0):
-                    i = m.ai * i + m.bi * v
+            el, s = self.spring(self.th)
+            if self.stuck:
+                ta = self.kt * self.i - el
+                cap = self.Ts + self.tcol * s
+                if abs(ta) <= cap or (self.th <= 0 and ta < 0) or (self.th >= m.theta_max and ta > 0):
+                    self.i = m.ai * self.i + m.bi * v
                     continue
-                stuck, direction = False, math.copysign(1.0, ta)
-            sg = direction if w == 0 else math.copysign(1.0, w)
-            x1 = lin(i, w, th, v, sg * (level(w) + tcol * s) + el)
-            wm = max(0.0, 0.5 * (w + x1[1]) * sg) * sg
-            el_m, s_m = spring(0.5 * (th + x1[2]))
-            x1 = lin(i, w, th, v, sg * (level(wm) + tcol * s_m) + el_m)
-            i = x1[0]
+                self.stuck, self.direction = False, math.copysign(1.0, ta)
+            sg = self.direction if self.w == 0 else math.copysign(1.0, self.w)
+            x1 = self.lin(v, sg * (self.level(self.w) + self.tcol * s) + el)
+            wm = max(0.0, 0.5 * (self.w + x1[1]) * sg) * sg
+            el_m, s_m = self.spring(0.5 * (self.th + x1[2]))
+            x1 = self.lin(v, sg * (self.level(wm) + self.tcol * s_m) + el_m)
+            self.i = x1[0]
             if x1[1] * sg < 0:
-                th += 0.5 * w * (w / (w - x1[1])) * m.h
-                w = 0.0
-                el, s = spring(th)
-                ta = kt * i - el
-                if abs(ta) <= Ts + tcol * s:
-                    stuck = True
+                self.th += 0.5 * self.w * (self.w / (self.w - x1[1])) * m.h
+                self.w = 0.0
+                el, s = self.spring(self.th)
+                ta = self.kt * self.i - el
+                if abs(ta) <= self.Ts + self.tcol * s:
+                    self.stuck = True
                 else:
-                    direction = math.copysign(1.0, ta)
+                    self.direction = math.copysign(1.0, ta)
             else:
-                w, th = x1[1], x1[2]
-            if th < 0 or th > m.theta_max:
-                th, w, stuck = min(max(th, 0.0), m.theta_max), 0.0, True
-        out[k] = th
+                self.w, self.th = x1[1], x1[2]
+            if self.th < 0 or self.th > m.theta_max:
+                self.th, self.w, self.stuck = min(max(self.th, 0.0), m.theta_max), 0.0, True
+
+    def position_pct(self) -> float:
+        return lib.egr_plant_position_pct(self.m, self.th)
+
+
+def python_run(valve: egrctl.Valve, duty: np.ndarray, position_pct: float) -> np.ndarray:
+    plant = PyPlant(valve, position_pct)
+    out = np.empty(duty.size)
+    for k, d in enumerate(duty):
+        out[k] = plant.th
+        plant.step(float(d))
     return out
 
 
-def rate(fn: object, sim_s: float, repeat: int = 3) -> float:
+def c_run(valve: egrctl.Valve, duty: np.ndarray, position_pct: float) -> Callable[[], None]:
+    model = c_model(valve)
+    rec = ffi.new("egr_plant_record_t *")  # all NULL: nothing recorded
+    d = ffi.cast("double *", ffi.from_buffer(duty))
+
+    def run() -> None:
+        state = c_state(model, position_pct, 0)
+        lib.egr_plant_run_open_loop(model, state, duty.size, d, ffi.NULL, rec)
+
+    return run
+
+
+def rate(fn: Callable[[], object], sim_s: float, repeat: int = 3) -> float:
     best = math.inf
     for _ in range(repeat):
         t0 = time.perf_counter()
-        fn()  # type: ignore[operator]
+        fn()
         best = min(best, time.perf_counter() - t0)
     return sim_s / best
 
@@ -109,26 +130,22 @@ def rate(fn: object, sim_s: float, repeat: int = 3) -> float:
 def main() -> None:
     valve = default_valve()
     c_seconds, py_seconds = 20.0, 0.5
-    print(f"C plant, {1 / PERIOD_S / 1e3:.0f} kHz control period, 4 sub-steps, {c_seconds:g} simulated s per run")
+    print(f"C plant alone, {1 / PERIOD_S / 1e3:.0f} kHz control period, 4 sub-steps, {c_seconds:g} simulated s per run")
     c_rates = {}
     for name, duty in scenarios(valve, c_seconds).items():
-        c_rates[name] = rate(lambda d=duty: egrctl.simulate_open_loop(valve, d, position_pct=20.0), c_seconds)
+        c_rates[name] = rate(c_run(valve, duty, 20.0), c_seconds)
         print(f"  {name:<18} {c_rates[name]:>10,.0f} x real time")
     duty = scenarios(valve, py_seconds)["stick-slip pulses"]
     c_th = egrctl.simulate_open_loop(valve, duty, position_pct=20.0)["theta_rad"]
-    py_th = python_plant(valve, duty, 20.0)
+    py_th = python_run(valve, duty, 20.0)
     agree = float(np.max(np.abs(c_th - py_th)))
-    py_rate = rate(lambda: python_plant(valve, duty, 20.0), py_seconds, repeat=1)
+    py_rate = rate(lambda: python_run(valve, duty, 20.0), py_seconds, repeat=1)
     print(
-        f"pure-Python step, stick-slip pulses: {py_rate:,.2f} x real time (max |theta_C - theta_py| = {agree:.2e} rad)"
+        f"pure-Python step, stick-slip pulses: {py_rate:,.2f} x real time (max |theta_C - theta_py| = {agree:.1e} rad)"
     )
     print(f"ratio C / Python (stick-slip pulses): {c_rates['stick-slip pulses'] / py_rate:,.0f}")
-    target = 3000.0
-    worst = min(c_rates.values())
-    print(
-        f"target >= {target:,.0f} x real time: stick-slip {'met' if c_rates['stick-slip pulses'] >= target else 'NOT met'}, "
-        f"worst case ({min(c_rates, key=c_rates.get)}) {worst:,.0f} x"
-    )
+    for name, r in c_rates.items():
+        print(f"target >= 3,000 x real time, {name}: {'met' if r >= 3000 else 'NOT met'} ({r:,.0f} x)")
 
 
 if __name__ == "__main__":

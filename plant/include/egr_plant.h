@@ -65,7 +65,7 @@ typedef struct {
     double ai, bi;          /* stuck current update: i' = ai i + bi v */
     double ai_period, bi_period; /* the same over a whole period */
     double pos_beta, speed_beta; /* per-period first-order lag factors */
-    double adc_max;
+    double adc_max, adc_per_pct, pct_per_adc;
     double normal_table[EGR_NORMAL_TABLE_N + 1];
 } egr_plant_model_t;
 

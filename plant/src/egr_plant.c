@@ -267,6 +267,8 @@ int egr_plant_model_init(egr_plant_model_t *m, const egr_plant_params_t *p,
     m->pos_beta = p->pos_lag_s > 0 ? exp(-period_s / p->pos_lag_s) : 0.0;
     m->speed_beta = p->speed_lag_s > 0 ? exp(-period_s / p->speed_lag_s) : 0.0;
     m->adc_max = (double)((1u << p->pos_adc_bits) - 1u);
+    m->adc_per_pct = (p->pos_adc_at_100pct - p->pos_adc_at_0pct) / 100.0;
+    m->pct_per_adc = 1.0 / m->adc_per_pct;
     build_normal_table(m->normal_table);
     return EGR_PLANT_OK;
 }
@@ -448,12 +450,11 @@ void egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s, double dut
 void egr_plant_sense(const egr_plant_model_t *m, egr_plant_state_t *s, egr_plant_sensors_t *out)
 {
     const egr_plant_params_t *p = &m->p;
-    double span = (double)(p->pos_adc_at_100pct - p->pos_adc_at_0pct);
-    double counts = floor(p->pos_adc_at_0pct + span * s->pos_filt_pct / 100.0 + 0.5);
-    if (counts < 0.0) counts = 0.0;
+    double x = p->pos_adc_at_0pct + m->adc_per_pct * s->pos_filt_pct;
+    double counts = x <= 0.0 ? 0.0 : (double)(int64_t)(x + 0.5); /* round half up, x >= 0 */
     if (counts > m->adc_max) counts = m->adc_max;
     out->pos_adc = (uint16_t)counts;
-    out->position_meas_pct = (counts - p->pos_adc_at_0pct) * 100.0 / span;
+    out->position_meas_pct = (counts - p->pos_adc_at_0pct) * m->pct_per_adc;
     double noise = p->current_noise_A > 0.0 ? p->current_noise_A * rng_normal(m, s->rng) : 0.0;
     out->current_meas_A = s->i + p->current_offset_A + noise;
     out->vbat_V = p->vbat_V;
@@ -467,7 +468,7 @@ void egr_plant_record(const egr_plant_model_t *m, const egr_plant_state_t *s,
     if (rec->t) rec->t[k] = s->t;
     if (rec->current_A) rec->current_A[k] = s->i;
     if (rec->theta_rad) rec->theta_rad[k] = s->theta;
-    if (rec->speed_rpm) rec->speed_rpm[k] = s->w / RPM_TO_RADPS;
+    if (rec->speed_rpm) rec->speed_rpm[k] = s->w * (1.0 / RPM_TO_RADPS);
     if (rec->position_pct)
         rec->position_pct[k] = s->pos_true_pct;
     if (rec->position_meas_pct) rec->position_meas_pct[k] = sens->position_meas_pct;
@@ -475,7 +476,7 @@ void egr_plant_record(const egr_plant_model_t *m, const egr_plant_state_t *s,
     if (rec->friction_Nm) rec->friction_Nm[k] = s->friction_Nm;
     if (rec->spring_Nm) rec->spring_Nm[k] = s->spring_Nm;
     if (rec->current_meas_A) rec->current_meas_A[k] = sens->current_meas_A;
-    if (rec->speed_meas_rpm) rec->speed_meas_rpm[k] = sens->speed_meas_radps / RPM_TO_RADPS;
+    if (rec->speed_meas_rpm) rec->speed_meas_rpm[k] = sens->speed_meas_radps * (1.0 / RPM_TO_RADPS);
 }
 
 int egr_plant_run_open_loop(const egr_plant_model_t *m, egr_plant_state_t *s, size_t n,

@@ -20,6 +20,7 @@ typedef struct {
     uint8_t speed_valid;          /* bench speed sensor present */
     uint32_t adc_fault_from;      /* fault injection: from this period the ADC reads adc_fault_value */
     uint16_t adc_fault_value;     /* (adc_fault_from >= n: no injection) */
+    uint32_t record_every;        /* record every N-th period (>= 1); records hold ceil(n/N) samples */
 } egr_sil_input_t;
 
 /* Firmware-side channels, one element per period; any may be NULL. */

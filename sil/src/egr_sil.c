@@ -1,5 +1,18 @@
 #include "egr_sil.h"
 
+static void record_fw(const egrfw_ctrl_t *c, const egrfw_outputs_t *fout, const egr_sil_record_t *frec,
+                      size_t j)
+{
+    if (frec->setpoint_pct) frec->setpoint_pct[j] = c->setpoint_pct;
+    if (frec->pos_fw_pct) frec->pos_fw_pct[j] = c->pos_pct;
+    if (frec->i_ref_A) frec->i_ref_A[j] = c->i_ref_A;
+    if (frec->duty) frec->duty[j] = fout->enable ? fout->duty : 0.0f;
+    if (frec->flags) frec->flags[j] = c->flags;
+    if (frec->mode) frec->mode[j] = c->mode;
+    if (frec->in_band) frec->in_band[j] = c->in_band;
+    if (frec->ki_eff) frec->ki_eff[j] = c->ki_eff;
+}
+
 int egr_sil_run(const egr_plant_model_t *m, egr_plant_state_t *s, egrfw_ctrl_t *c,
                 const egr_sil_input_t *in, const egr_plant_record_t *prec,
                 const egr_sil_record_t *frec)
@@ -8,6 +21,8 @@ int egr_sil_run(const egr_plant_model_t *m, egr_plant_state_t *s, egrfw_ctrl_t *
     egrfw_inputs_t fin;
     egrfw_outputs_t fout;
     double last_sp = -1.0;
+    const size_t every = in->record_every ? in->record_every : 1;
+    size_t next_rec = 0, j = 0;
     for (size_t k = 0; k < in->n; k++) {
         egr_plant_sense(m, s, &sens);
         fin.pos_adc = (k >= in->adc_fault_from) ? in->adc_fault_value : sens.pos_adc;
@@ -21,15 +36,11 @@ int egr_sil_run(const egr_plant_model_t *m, egr_plant_state_t *s, egrfw_ctrl_t *
         }
         if (in->current_ref_A) egrfw_ctrl_set_current_ref(c, (float)in->current_ref_A[k]);
         egrfw_ctrl_step(c, &fin, &fout);
-        egr_plant_record(m, s, &sens, prec, k);
-        if (frec->setpoint_pct) frec->setpoint_pct[k] = c->setpoint_pct;
-        if (frec->pos_fw_pct) frec->pos_fw_pct[k] = c->pos_pct;
-        if (frec->i_ref_A) frec->i_ref_A[k] = c->i_ref_A;
-        if (frec->duty) frec->duty[k] = fout.enable ? fout.duty : 0.0f;
-        if (frec->flags) frec->flags[k] = c->flags;
-        if (frec->mode) frec->mode[k] = c->mode;
-        if (frec->in_band) frec->in_band[k] = c->in_band;
-        if (frec->ki_eff) frec->ki_eff[k] = c->ki_eff;
+        if (k == next_rec) {
+            next_rec += every;
+            record_fw(c, &fout, frec, j);
+            egr_plant_record(m, s, &sens, prec, j++);
+        }
         egr_plant_step(m, s, fout.enable ? (double)fout.duty : 0.0, in->load_Nm ? in->load_Nm[k] : 0.0);
     }
     return 0;

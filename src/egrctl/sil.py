@@ -77,6 +77,7 @@ def simulate(
     adc_fault_at_s: float | None = None,
     adc_fault_value: int = 1023,
     band_pct: float | None = None,
+    record_every: int = 1,
 ) -> dict[str, Any]:
     """Closed-loop run wholly in C. Returns {"arrays": {...}, "metrics": {...}, ...}.
 
@@ -84,6 +85,7 @@ def simulate(
     position_meas_pct, pos_fw_pct, current_A, current_meas_A, current_ref_A,
     duty, speed_rpm, stuck, flags, mode, in_band, ki_eff, friction_Nm, spring_Nm.
     Metrics (DESIGN section 4) are for the last setpoint step; `segments` has them per step.
+    record_every > 1 keeps every N-th sample only (long runs, sweeps); metrics use what is kept.
     """
     n = _duration(duration)
     sp = setpoint_array(setpoint, n)
@@ -92,13 +94,16 @@ def simulate(
     ctrl = new_controller(cfg)
     model = c_model(valve, substeps)
     state = c_state(model, start, seed)
-    rec = new_record(n)
+    if not isinstance(record_every, (int, np.integer)) or record_every < 1:
+        raise EgrctlError(f"record_every must be a whole number >= 1, got {record_every!r}")
+    n_rec = -(-n // record_every)
+    rec = new_record(n_rec)
     arrays = rec.arrays
-    arrays["setpoint_pct"] = sp
-    fw: dict[str, np.ndarray] = {k: np.zeros(n) for k in FW_FLOAT}
-    fw["flags"] = np.zeros(n, dtype=np.uint32)
-    fw["mode"] = np.zeros(n, dtype=np.uint8)
-    fw["in_band"] = np.zeros(n, dtype=np.uint8)
+    arrays["setpoint_pct"] = sp[::record_every]
+    fw: dict[str, np.ndarray] = {k: np.zeros(n_rec) for k in FW_FLOAT}
+    fw["flags"] = np.zeros(n_rec, dtype=np.uint32)
+    fw["mode"] = np.zeros(n_rec, dtype=np.uint8)
+    fw["in_band"] = np.zeros(n_rec, dtype=np.uint8)
     frec = ffi.new("egr_sil_record_t *")
     ctypes = {np.dtype(np.uint32): "uint32_t *", np.dtype(np.uint8): "uint8_t *", np.dtype(float): "double *"}
     for k, a in fw.items():
@@ -129,12 +134,13 @@ def simulate(
     inp.speed_valid = 1
     inp.adc_fault_from = n if adc_fault_at_s is None else int(round(adc_fault_at_s / PERIOD_S))
     inp.adc_fault_value = int(adc_fault_value)
+    inp.record_every = int(record_every)
     wall0 = time.perf_counter()
     lib.egr_sil_run(model, state, ctrl, inp, rec.c, frec)
     wall = time.perf_counter() - wall0
     arrays.update(fw)
     t = arrays["t"]
-    segs = segments_from_setpoint(t, sp, start)
+    segs = segments_from_setpoint(t, arrays["setpoint_pct"], start)
     seg_metrics = [
         step_metrics(
             t,
