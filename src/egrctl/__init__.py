@@ -7,6 +7,7 @@ production tolerances.
 
 from .errors import EgrctlError
 from .plant import breakaway, current_ramp, derived, simulate_open_loop
+from .sil import simulate
 from .valve import Valve, default_valve, load_valve
 
 __version__ = "0.1.0"
@@ -19,5 +20,6 @@ __all__ = [
     "default_valve",
     "derived",
     "load_valve",
+    "simulate",
     "simulate_open_loop",
 ]
