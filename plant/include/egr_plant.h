@@ -61,6 +61,7 @@ typedef struct {
     double spring_gain;     /* r k / n */
     double cos_thL0, pct_per_m;
     double ws_radps, ws_cut;/* Stribeck scale and |w| beyond which exp() < 1e-16 */
+    double inv_ws, inv_n;   /* 1/ws, 1/gear_ratio */
     double Ad[3][3], Bd[3][2]; /* exact ZOH of [i, w, theta] with inputs [v, T] */
     double ai, bi;          /* stuck current update: i' = ai i + bi v */
     double ai_period, bi_period; /* the same over a whole period */

@@ -140,7 +140,7 @@ static void kin_torques(const egr_plant_model_t *m, egr_plant_state_t *s)
 {
     double xx = m->r_m * (m->cos_thL0 - s->c_phi) + m->x0_m;
     s->spring_el = m->spring_gain * s->s_phi * xx;
-    s->dspring = m->spring_gain / m->p.gear_ratio * (s->c_phi * xx + m->r_m * s->s_phi * s->s_phi);
+    s->dspring = m->spring_gain * m->inv_n * (s->c_phi * xx + m->r_m * s->s_phi * s->s_phi);
     s->cap = m->p.Ts_Nm + m->p.spring_coulomb_Nm * s->s_phi;
 }
 
@@ -165,7 +165,7 @@ static void rotate(double *sp, double *cp, double d)
 
 static void kin_move(const egr_plant_model_t *m, egr_plant_state_t *s, double dtheta)
 {
-    double d = dtheta / m->p.gear_ratio;
+    double d = dtheta * m->inv_n;
     if (fabs(d) > 1e-2) {
         kin_exact(m, s);
         return;
@@ -178,7 +178,7 @@ static double stribeck_level(const egr_plant_model_t *m, double w)
 {
     double aw = fabs(w);
     if (aw >= m->ws_cut) return m->p.Tc_Nm;
-    double q = w / m->ws_radps;
+    double q = w * m->inv_ws;
     return m->p.Tc_Nm + (m->p.Ts_Nm - m->p.Tc_Nm) * exp(-q * q);
 }
 
@@ -243,6 +243,8 @@ int egr_plant_model_init(egr_plant_model_t *m, const egr_plant_params_t *p,
     m->pct_per_m = 100.0 / m->lift_m;
     m->ws_radps = p->ws_rpm * RPM_TO_RADPS;
     m->ws_cut = 6.1 * m->ws_radps;
+    m->inv_ws = 1.0 / m->ws_radps;
+    m->inv_n = 1.0 / p->gear_ratio;
 
     double a[5][5] = {{0}}, e[5][5];
     a[0][0] = -p->R_ohm / p->L_H;
@@ -323,7 +325,7 @@ static void slip_substep(const egr_plant_model_t *m, egr_plant_state_t *s, doubl
      * theta0 + w0 h/2; near stick a predictor step gives the midpoint speed. */
     if (fabs(w0) >= m->ws_cut) {
         double dth = 0.5 * w0 * m->h;
-        tn = dir * (m->p.Tc_Nm + tcol * (s->s_phi + s->c_phi * dth / m->p.gear_ratio)) +
+        tn = dir * (m->p.Tc_Nm + tcol * (s->s_phi + s->c_phi * dth * m->inv_n)) +
              s->spring_el + s->dspring * dth + tl;
     } else {
         tn = dir * (stribeck_level(m, w0) + tcol * s->s_phi) + s->spring_el + tl;
@@ -331,7 +333,7 @@ static void slip_substep(const egr_plant_model_t *m, egr_plant_state_t *s, doubl
         double wm = 0.5 * (w0 + x1[1]);
         if (wm * dir < 0.0) wm = 0.0;
         double dth = 0.5 * (x1[2] - th0);
-        tn = dir * (stribeck_level(m, wm) + tcol * (s->s_phi + s->c_phi * dth / m->p.gear_ratio)) +
+        tn = dir * (stribeck_level(m, wm) + tcol * (s->s_phi + s->c_phi * dth * m->inv_n)) +
              s->spring_el + s->dspring * dth + tl;
     }
     lin_step(m, i0, w0, th0, v, tn, x1);
