@@ -9,9 +9,11 @@ set(EGRFW_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/src/current_loop.c
   ${CMAKE_CURRENT_SOURCE_DIR}/src/cascade.c
   ${CMAKE_CURRENT_SOURCE_DIR}/src/proposed.c
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/precision.c
   ${CMAKE_CURRENT_SOURCE_DIR}/src/supervisor.c
   ${CMAKE_CURRENT_SOURCE_DIR}/src/ctrl.c
   ${CMAKE_CURRENT_SOURCE_DIR}/src/ctrl_defaults.c
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/ident.c
 )
 
 # Public headers (e.g. for the cffi cdef build script of the parent project).
@@ -22,8 +24,10 @@ set(EGRFW_PUBLIC_HEADERS
   ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/current_loop.h
   ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/cascade.h
   ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/proposed.h
+  ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/precision.h
   ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/supervisor.h
   ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/ctrl.h
+  ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/ident.h
   ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/egrfw.h
 )
 set(EGRFW_PUBLIC_HEADERS ${EGRFW_PUBLIC_HEADERS} CACHE INTERNAL "egrfw public headers")
@@ -64,7 +68,7 @@ if(EGRFW_BUILD_TESTS)
     endif()
   endif()
 
-  set(EGRFW_TESTS pi table current_loop proposed ctrl)
+  set(EGRFW_TESTS pi table current_loop proposed precision ctrl ident)
   foreach(t ${EGRFW_TESTS})
     add_executable(egrfw_test_${t} ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_${t}.c)
     target_link_libraries(egrfw_test_${t} PRIVATE egrfw ${EGRFW_CMOCKA_LIBS})

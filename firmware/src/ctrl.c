@@ -34,8 +34,13 @@ int egrfw_ctrl_init(egrfw_ctrl_t *c, const egrfw_ctrl_cfg_t *cfg)
     if (egrfw_proposed_init(&c->prop, &cfg->proposed) != EGRFW_OK) {
         return EGRFW_ERR_PROPOSED;
     }
+    if (egrfw_precision_init(&c->prec, &cfg->precision) != EGRFW_OK) {
+        return EGRFW_ERR_PRECISION;
+    }
     pos_ts = (float)cfg->pos_divider * cfg->current_loop.ts_s;
-    if (!egrfw_ts_match(cfg->cascade.ts_s, pos_ts) || !egrfw_ts_match(cfg->proposed.ts_s, pos_ts)) {
+    if (!egrfw_ts_match(cfg->cascade.ts_s, pos_ts) || !egrfw_ts_match(cfg->proposed.ts_s, pos_ts) ||
+        !egrfw_ts_match(cfg->precision.ts_s, pos_ts) ||
+        !egrfw_ts_match(cfg->precision.fast_ts_s, cfg->current_loop.ts_s)) {
         return EGRFW_ERR_TIMING;
     }
     c->cfg = *cfg;
@@ -49,6 +54,7 @@ static void egrfw_ctrl_reset_loops(egrfw_ctrl_t *c)
     egrfw_current_loop_reset(&c->cl);
     egrfw_cascade_reset(&c->cas);
     egrfw_proposed_reset(&c->prop);
+    egrfw_precision_reset(&c->prec);
     c->i_ref_pos_A = 0.0f;
     c->i_ref_A = 0.0f;
     c->duty = 0.0f;
@@ -151,6 +157,9 @@ void egrfw_ctrl_step(egrfw_ctrl_t *c, const egrfw_inputs_t *in, egrfw_outputs_t 
             }
             c->i_ref_pos_A = egrfw_cascade_step(&c->cas, c->setpoint_pct, c->pos_pct,
                                                 in->speed_radps, ff);
+        } else if (c->mode == EGRFW_MODE_PRECISION) {
+            c->i_ref_pos_A = egrfw_precision_step(&c->prec, c->setpoint_pct, c->pos_pct);
+            c->in_band = (uint8_t)(c->prec.phase == EGRFW_PREC_HOLD);
         } else {
             c->i_ref_pos_A = egrfw_proposed_step(&c->prop, c->setpoint_pct, c->pos_pct);
             c->ki_eff = c->prop.ki_eff;
@@ -166,7 +175,12 @@ void egrfw_ctrl_step(egrfw_ctrl_t *c, const egrfw_inputs_t *in, egrfw_outputs_t 
     /* ---- current loop ---- */
     {
         const float i_ref = (c->mode == EGRFW_MODE_CURRENT) ? c->i_ref_ext_A : c->i_ref_pos_A;
-        c->duty = egrfw_current_loop_step(&c->cl, i_ref, in->current_A, in->vbat_V);
+        float pulse_duty = 0.0f;
+        if (c->mode == EGRFW_MODE_PRECISION && egrfw_precision_fast(&c->prec, in->vbat_V, &pulse_duty)) {
+            c->duty = pulse_duty;  /* calibrated pulse: the current loop is bypassed */
+        } else {
+            c->duty = egrfw_current_loop_step(&c->cl, i_ref, in->current_A, in->vbat_V);
+        }
         c->i_ref_A = c->cl.i_ref_A;
     }
     c->enable = 1u;

@@ -27,6 +27,11 @@ static inline float egrfw_absf(float x)
     return (x < 0.0f) ? -x : x;
 }
 
+static inline float egrfw_minf(float a, float b)
+{
+    return (a < b) ? a : b;
+}
+
 static inline float egrfw_maxf(float a, float b)
 {
     return (a > b) ? a : b;

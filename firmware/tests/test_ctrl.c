@@ -44,8 +44,13 @@ static void test_init_validation(void **state)
     cfg.pos_divider = 20u; /* 1 kHz but controllers configured for 2 kHz */
     assert_int_equal(egrfw_ctrl_init(&c, &cfg), EGRFW_ERR_TIMING);
     egrfw_ctrl_cfg_default(&cfg);
-    cfg.mode = EGRFW_MODE_PRECISION; /* reserved */
+    cfg.mode = EGRFW_MODE_PRECISION;
+    assert_int_equal(egrfw_ctrl_init(&c, &cfg), EGRFW_OK);
+    cfg.mode = EGRFW_MODE_COUNT; /* out of range */
     assert_int_equal(egrfw_ctrl_init(&c, &cfg), EGRFW_ERR_MODE);
+    egrfw_ctrl_cfg_default(&cfg);
+    cfg.precision.hold_band_pct = 2.0f; /* not below e_move_pct */
+    assert_int_equal(egrfw_ctrl_init(&c, &cfg), EGRFW_ERR_PRECISION);
     egrfw_ctrl_cfg_default(&cfg);
     cfg.adc_valid_min = 1000u;
     cfg.adc_valid_max = 10u;

@@ -149,7 +149,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 # Modules that add subcommands: each has register(subparsers).
-COMMAND_MODULES: list[str] = ["egrctl.cmd_sim"]
+COMMAND_MODULES: list[str] = ["egrctl.cmd_precision", "egrctl.cmd_sim", "egrctl.cmd_identify"]
 
 
 def _extra_commands() -> list[Callable[[Any], None]]:

@@ -102,3 +102,47 @@ def segments_from_setpoint(t: np.ndarray, setpoint: np.ndarray, start_pct: float
         segs.append(Segment(float(t[a]), float(t[b - 1] + dt), sp, prev))
         prev = sp
     return segs
+
+
+# ---- issue 5: the staircase targets of the precision controller -------------
+TARGET_PP_WINDOW_S = 0.3      # hunting is judged on the last 0.3 s of each 1 s hold
+TARGET_PP_PCT = 0.2           # pp <= 0.2 %
+TARGET_ERROR_PCT = 0.25       # |steady error| <= 0.25 %
+TARGET_BAND_PCT = 0.25        # settling into +-0.25 %
+TARGET_SMALL_STEP_PCT = 10.0  # steps up to this settle within TARGET_SMALL_SETTLE_S
+TARGET_SMALL_SETTLE_S = 0.100
+TARGET_BOUND_FACTOR = 1.3     # larger steps: within 1.3x the time-optimal bound
+TARGET_OVERSHOOT_PCT = 1.0
+
+
+def settle_limit_s(step_pct: float, bound_s: float | None) -> float:
+    """The settling-time target of one staircase hold."""
+    if abs(step_pct) <= TARGET_SMALL_STEP_PCT or bound_s is None:
+        return TARGET_SMALL_SETTLE_S
+    return TARGET_BOUND_FACTOR * bound_s
+
+
+def target_hold_metrics(
+    t: np.ndarray, position_pct: np.ndarray, stuck: np.ndarray, seg: Segment, bound_s: float | None
+) -> dict[str, float | bool | None]:
+    """step_metrics on the issue-5 windows plus the pass/fail of each target."""
+    m = step_metrics(t, position_pct, stuck, seg, TARGET_BAND_PCT, pp_window_s=TARGET_PP_WINDOW_S)
+    pp = float(m[f"pp_last_{TARGET_PP_WINDOW_S:g}s_pct"])  # type: ignore[arg-type]
+    limit = settle_limit_s(seg.setpoint_pct - seg.start_pct, bound_s)
+    settle = m["settling_time_s"]
+    ok_pp = pp <= TARGET_PP_PCT
+    ok_err = abs(float(m["steady_error_pct"])) <= TARGET_ERROR_PCT  # type: ignore[arg-type]
+    ok_settle = settle is not None and float(settle) <= limit
+    ok_os = float(m["overshoot_pct"]) <= TARGET_OVERSHOOT_PCT  # type: ignore[arg-type]
+    return {
+        **m,
+        "pp_pct": pp,
+        "hunting": not ok_pp,
+        "bound_s": bound_s,
+        "settle_limit_s": limit,
+        "ok_pp": ok_pp,
+        "ok_error": ok_err,
+        "ok_settling": ok_settle,
+        "ok_overshoot": ok_os,
+        "pass": bool(ok_pp and ok_err and ok_settle and ok_os),
+    }

@@ -21,6 +21,7 @@ CONTROLLERS = {
     "current": lib.EGRFW_MODE_CURRENT,
     "conventional": lib.EGRFW_MODE_CONVENTIONAL,
     "proposed": lib.EGRFW_MODE_PROPOSED,
+    "precision": lib.EGRFW_MODE_PRECISION,
 }
 CURRENT_LOOP_BANDWIDTH_HZ = 500.0
 ADC_MARGIN = 6  # counts beyond the 0/100 % readings before the sensor counts as failed
@@ -91,16 +92,51 @@ def firmware_config(
     cfg.current_loop.kp_V_per_A = p["L_H"] * wc
     cfg.current_loop.ki_V_per_As = p["R_ohm"] * wc
     cfg.current_loop.ts_s = PERIOD_S
-    for sub in (cfg.current_loop, cfg.cascade, cfg.proposed):
+    for sub in (cfg.current_loop, cfg.cascade, cfg.proposed, cfg.precision):
         sub.i_max_A = p["i_max_A"]
     cal = calibration if calibration is not None else from_valve(valve)
     _set_table(cfg.proposed.ff_open, cal.position_pct, cal.spring_opening_A)
     _set_table(cfg.proposed.ff_close, cal.position_pct, cal.spring_closing_A)
+    _precision_config(cfg.precision, valve, cal)
     if cfg.proposed.ff_mode == lib.EGRFW_FF_OFF:
         cfg.proposed.ff_mode = lib.EGRFW_FF_SINGLE  # the paper: one spring curve, measured opening
     for k, v in (overrides or {}).items():
         set_override(cfg, k, v)
     return cfg
+
+
+def kinematic_gain(valve: Valve, points: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """d(position %)/d(motor angle) vs position, relative to its maximum (crank geometry only)."""
+    from .plant import c_model
+
+    x = np.linspace(0.0, 100.0, 11) if points is None else np.asarray(points, dtype=float)
+    m = c_model(valve)
+    th = np.array([lib.egr_plant_theta_from_pct(m, float(v)) for v in x])
+    g = np.gradient(x, th)
+    return x, g / np.max(g)
+
+
+def precision_lag_s(sensor_lag_s: float, ts_s: float) -> float:
+    """Delay the precision block compensates: the sensor lag plus half a position-task period
+    (the sample is on average that old when the current acts on it)."""
+    return float(sensor_lag_s) + 0.5 * float(ts_s)
+
+
+def _precision_config(pc: Any, valve: Valve, cal: Calibration) -> None:
+    """The precision block's calibration: spring tables per direction (indexed by
+    position), breakaway above the elastic spring, Coulomb friction. The valve file
+    gives what the ECU knows of its own hardware: L (pulse scaling) and the
+    position-sensor lag (plus half a sample, see precision_lag_s)."""
+    p = valve.params
+    _set_table(pc.ff_open, cal.position_pct, cal.spring_opening_A)
+    _set_table(pc.ff_close, cal.position_pct, cal.spring_closing_A)
+    _set_table(pc.kin, *kinematic_gain(valve))
+    pc.brk_open_A = cal.static_friction_opening_A
+    pc.brk_close_A = cal.static_friction_closing_A
+    pc.coulomb_A = cal.coulomb_friction_A
+    pc.L_H = p["L_H"]
+    pc.lag_s = precision_lag_s(p["pos_lag_s"], pc.ts_s)
+    pc.fast_ts_s = PERIOD_S
 
 
 def new_controller(cfg: Any) -> Any:
@@ -114,6 +150,7 @@ def new_controller(cfg: Any) -> Any:
             lib.EGRFW_ERR_PROPOSED: "proposed-controller settings are invalid",
             lib.EGRFW_ERR_TIMING: "sample times do not match pos_divider",
             lib.EGRFW_ERR_MODE: "the controller mode is not available",
+            lib.EGRFW_ERR_PRECISION: "precision-controller settings are invalid",
         }
         raise EgrctlError(f"firmware rejected the configuration: {reasons.get(rc, f'error {rc}')}")
     return c

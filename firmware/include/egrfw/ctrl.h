@@ -17,6 +17,7 @@
 #include "egrfw/current_loop.h"
 #include "egrfw/cascade.h"
 #include "egrfw/proposed.h"
+#include "egrfw/precision.h"
 #include "egrfw/supervisor.h"
 
 /* Modes (egrfw_ctrl_cfg_t.mode / egrfw_ctrl_t.mode). */
@@ -25,7 +26,7 @@
 #define EGRFW_MODE_CONVENTIONAL 2
 #define EGRFW_MODE_PROPOSED 3
 #define EGRFW_MODE_PRECISION 4
-#define EGRFW_MODE_COUNT 4
+#define EGRFW_MODE_COUNT 5
 
 /* egrfw_ctrl_init() return codes (besides EGRFW_OK / EGRFW_ERR_PARAM). */
 #define EGRFW_ERR_CURRENT_LOOP 2
@@ -33,9 +34,10 @@
 #define EGRFW_ERR_PROPOSED 4
 #define EGRFW_ERR_TIMING 5
 #define EGRFW_ERR_MODE 6
+#define EGRFW_ERR_PRECISION 7
 
 typedef struct {
-    uint8_t mode;                 /* EGRFW_MODE_*; PRECISION (4) reserved, rejected for now */
+    uint8_t mode;                 /* EGRFW_MODE_* */
     uint16_t adc_at_0pct;         /* 12 on the default valve */
     uint16_t adc_at_100pct;       /* 1012 on the default valve */
     uint16_t adc_valid_min;       /* below -> latched sensor fault */
@@ -46,6 +48,7 @@ typedef struct {
     egrfw_current_loop_cfg_t current_loop;
     egrfw_cascade_cfg_t cascade;
     egrfw_proposed_cfg_t proposed;
+    egrfw_precision_cfg_t precision;  /* ts_s must equal the position-task period */
 } egrfw_ctrl_cfg_t;
 
 typedef struct {
@@ -54,6 +57,7 @@ typedef struct {
     egrfw_current_loop_t cl;
     egrfw_cascade_t cas;
     egrfw_proposed_t prop;
+    egrfw_precision_t prec;
     float pct_per_count;          /* ADC scaling */
     /* telemetry */
     float pos_pct;                /* measured position, % */

@@ -8,7 +8,9 @@
 #include "egrfw/current_loop.h"
 #include "egrfw/cascade.h"
 #include "egrfw/proposed.h"
+#include "egrfw/precision.h"
 #include "egrfw/supervisor.h"
 #include "egrfw/ctrl.h"
+#include "egrfw/ident.h"
 
 #endif /* EGRFW_EGRFW_H */

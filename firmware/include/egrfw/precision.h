@@ -1,0 +1,124 @@
+/* egrfw/precision.h - the "precision" position controller (issue 5), 2 kHz + 20 kHz.
+ *
+ * Uses only the product's signals: the lagged 10-bit position, the battery
+ * voltage and the calibration (spring tables per direction, breakaway and
+ * Coulomb friction in A-eq). No speed sensor.
+ *
+ * Structure (phase in egrfw_precision_t.phase):
+ *  - MOVE  (|e| > e_move_pct): time-optimal-ish approach. A speed reference
+ *          v_ref = sgn(e) min(v_max, sqrt(2 a_brake |e|)) (the braking
+ *          parabola) is tracked by a P speed law on the estimated speed, with
+ *          the directional spring feed-forward and Coulomb compensation. While
+ *          the valve is stuck the current is preloaded to the calibrated
+ *          breakaway (friction-aware start), ramped up at brk_ramp_A_per_s while
+ *          it stays stuck; the preload is dropped as soon as the position
+ *          counts move, and the breakaway that worked is learned per direction
+ *          (online adaptation as the valve ages or warms).
+ *          Speed estimate: filtered two-sample difference of the measured
+ *          position; the sensor lag is compensated, x_est = y + lag*v_hat
+ *          (exact for a first-order lag). The braking deceleration is scaled
+ *          from the acceleration measured at the start of the move, by the
+ *          kinematic gain (table kin) at the target over that at the start.
+ *  - SETTLE: spring feed-forward only (zero friction current, no integration)
+ *          until the counts have not changed for settle_ticks samples; then
+ *          HOLD if |e| <= hold_band_pct, MOVE if |e| > e_move_pct, else PULSE.
+ *  - PULSE : one calibrated voltage pulse at 20 kHz: duty +d for pulse_ticks
+ *          fast ticks, then -d for pulse_ticks (the current returns to the
+ *          feed-forward), then SETTLE. The pulse's peak current is
+ *          P = brk_dir + P_dir + pulse_gain*|e| A above the feed-forward (brk_dir:
+ *          the learned breakaway), with d scaled by the measured battery
+ *          voltage and L. The offset P_dir (per direction) is adapted from the
+ *          observed displacement: up (faster after repeated misses) when the
+ *          valve did not move, down when it overshot the hold band. When the
+ *          amplitude is at the voltage limit (|duty| = 1), the half-width is
+ *          widened instead (heavier valves, low battery), up to 4x pulse_ticks.
+ *  - HOLD  : spring feed-forward only; left when the set point changes or the
+ *          error grows past hold_band_pct + 0.1 % for settle_ticks samples.
+ */
+#ifndef EGRFW_PRECISION_H
+#define EGRFW_PRECISION_H
+
+#include <stdint.h>
+#include "egrfw/types.h"
+#include "egrfw/table.h"
+
+#define EGRFW_PREC_MOVE 0
+#define EGRFW_PREC_SETTLE 1
+#define EGRFW_PREC_PULSE 2
+#define EGRFW_PREC_HOLD 3
+
+typedef struct {
+    float ts_s;                  /* position task period, 0.5e-3 s */
+    float fast_ts_s;             /* pulse sequencer period (current loop), 50e-6 s */
+    float i_max_A;               /* 20 A */
+    float L_H;                   /* armature inductance (pulse duty scaling), 1e-4 H */
+    float lag_s;                 /* position sensor lag, 1e-3 s */
+    float brk_open_A;            /* breakaway above the elastic spring, opening, A-eq */
+    float brk_close_A;           /* the same, closing */
+    float coulomb_A;             /* Coulomb friction, A-eq */
+    float a_brake_pct_s2;        /* braking deceleration of the approach parabola (the maximum), %/s^2 */
+    float a_brake_min_pct_s2;    /* lower limit of the adapted braking deceleration, %/s^2 */
+    float acc_v_pct_s;           /* acceleration measurement: time from breakaway to this speed */
+    float acc_gain;              /* adapted braking deceleration = acc_gain * measured acceleration */
+    float v_max_pct_s;           /* speed reference limit, %/s */
+    float kv_A_per_pct_s;        /* speed-law gain, A/(%/s) */
+    float v_filt;                /* speed estimate filter coefficient in (0, 1] */
+    float e_move_pct;            /* MOVE above this error, % */
+    float hold_band_pct;         /* HOLD inside this error, % */
+    float pulse_init_A;          /* initial P_dir (offset above the breakaway), A */
+    float pulse_min_A;           /* P_dir limits, A */
+    float pulse_max_A;
+    float pulse_up_A;            /* P_dir increase after a pulse that did not move */
+    float pulse_down_A;          /* P_dir decrease after a pulse that overshot */
+    float pulse_gain_A_per_pct;  /* extra peak current per % of error */
+    float brk_ramp_A_per_s;      /* MOVE, stuck: preload ramp above the learned breakaway, A/s */
+    uint8_t pulse_ticks;         /* fast ticks of each pulse half (initial), 1..30 */
+    uint8_t settle_ticks;        /* unchanged samples that count as "stopped", >= 1 */
+    egrfw_table_cfg_t ff_open;   /* spring current vs position, opening */
+    egrfw_table_cfg_t ff_close;  /* spring current vs position, closing */
+    egrfw_table_cfg_t kin;       /* kinematic gain d%/dtheta vs position, relative (max 1) */
+} egrfw_precision_cfg_t;
+
+typedef struct {
+    egrfw_precision_cfg_t cfg;
+    float y1;                    /* previous measured positions, % */
+    float y2;
+    float v_hat;                 /* estimated speed, %/s */
+    float x_est;                 /* lag-compensated position, % */
+    float e;                     /* error of the last step (on x_est), % */
+    float ref_last;              /* set point of the last step, % */
+    float pulse_A[2];            /* adapted P_dir: [0] opening, [1] closing */
+    float brk_A[2];              /* learned breakaway preload per direction, A */
+    float brk_bump_A;            /* ramp added while stuck in MOVE, A */
+    float brk_last_A;            /* |preload| of the last stuck MOVE sample, A */
+    float a_brake;               /* adapted braking deceleration at kin = 1, %/s^2 */
+    float acc_x0;                /* position where the acceleration measurement started, % */
+    float pulse_y0;              /* measured position when the pulse was fired */
+    float pulse_e0;              /* |error| when the pulse was fired */
+    float pulse_duty;            /* duty magnitude of the running pulse */
+    float ff_A;                  /* feed-forward of the last step, A */
+    float i_ref;                 /* current reference of the last step, A */
+    uint32_t pulses;             /* pulses fired since reset */
+    uint16_t still;              /* consecutive samples with unchanged counts */
+    uint16_t far;                /* consecutive HOLD samples out of band */
+    uint16_t acc_ticks;          /* >0: measuring the acceleration of this move (samples since breakaway + 1) */
+    uint8_t phase;               /* EGRFW_PREC_* */
+    uint8_t pulse_dir;           /* 0 opening, 1 closing */
+    uint8_t pulse_pending;       /* 1: evaluate the pulse at the next stop */
+    uint8_t fast_count;          /* fast ticks left in the running pulse (0: none) */
+    uint8_t started;             /* 0 until the first step */
+    uint8_t misses;              /* consecutive pulses that did not move (faster adaptation) */
+    uint8_t pulse_w[2];          /* adapted pulse half-width per direction, fast ticks */
+    uint8_t pulse_ticks;         /* half-width of the running pulse */
+    uint8_t pulse_sat;           /* 1 if the running pulse hit |duty| = 1 */
+} egrfw_precision_t;
+
+int egrfw_precision_init(egrfw_precision_t *p, const egrfw_precision_cfg_t *cfg);
+void egrfw_precision_reset(egrfw_precision_t *p);
+/* Position task (every ts_s). Returns i_ref in A. */
+float egrfw_precision_step(egrfw_precision_t *p, float ref_pct, float pos_pct);
+/* Pulse sequencer, every fast tick. Returns 1 and writes *duty while a pulse
+ * runs (the current loop is bypassed), 0 otherwise. */
+uint8_t egrfw_precision_fast(egrfw_precision_t *p, float vbat_V, float *duty);
+
+#endif /* EGRFW_PRECISION_H */

@@ -1,0 +1,308 @@
+#include "egrfw/precision.h"
+#include "egrfw_util.h"
+
+/* sqrt without libm: bit-level first guess, three Newton steps (x >= 0). */
+static float egrfw_prec_sqrt(float x)
+{
+    union {
+        float f;
+        uint32_t u;
+    } g;
+    int k;
+    if (!(x > 0.0f)) {
+        return 0.0f;
+    }
+    g.f = x;
+    g.u = (g.u >> 1) + 0x1FC00000u;
+    for (k = 0; k < 3; k++) {
+        g.f = 0.5f * (g.f + x / g.f);
+    }
+    return g.f;
+}
+
+static uint8_t egrfw_prec_pos(float x)
+{
+    return (uint8_t)(egrfw_isfinite(x) && x > 0.0f);
+}
+
+int egrfw_precision_init(egrfw_precision_t *p, const egrfw_precision_cfg_t *cfg)
+{
+    if (!egrfw_prec_pos(cfg->ts_s) || !egrfw_prec_pos(cfg->fast_ts_s) || !egrfw_prec_pos(cfg->i_max_A) ||
+        !egrfw_prec_pos(cfg->L_H) || !egrfw_prec_pos(cfg->a_brake_pct_s2) || !egrfw_prec_pos(cfg->v_max_pct_s) ||
+        !egrfw_prec_pos(cfg->kv_A_per_pct_s) || !egrfw_prec_pos(cfg->v_filt) || cfg->v_filt > 1.0f ||
+        !egrfw_prec_pos(cfg->e_move_pct) || !egrfw_prec_pos(cfg->hold_band_pct) ||
+        !(cfg->hold_band_pct < cfg->e_move_pct) || !egrfw_isfinite(cfg->pulse_min_A) ||
+        !egrfw_isfinite(cfg->pulse_max_A) || !(cfg->pulse_min_A <= cfg->pulse_init_A) ||
+        !(cfg->pulse_init_A <= cfg->pulse_max_A) || !egrfw_isfinite(cfg->pulse_up_A) ||
+        !egrfw_isfinite(cfg->pulse_down_A) || cfg->pulse_up_A < 0.0f || cfg->pulse_down_A < 0.0f ||
+        !egrfw_isfinite(cfg->pulse_gain_A_per_pct) || !egrfw_isfinite(cfg->brk_ramp_A_per_s) ||
+        cfg->brk_ramp_A_per_s < 0.0f || cfg->pulse_gain_A_per_pct < 0.0f ||
+        !egrfw_prec_pos(cfg->acc_v_pct_s) || !egrfw_prec_pos(cfg->acc_gain) ||
+        !egrfw_prec_pos(cfg->a_brake_min_pct_s2) || cfg->a_brake_min_pct_s2 > cfg->a_brake_pct_s2 ||
+        !egrfw_isfinite(cfg->lag_s) || cfg->lag_s < 0.0f || !egrfw_isfinite(cfg->coulomb_A) ||
+        cfg->coulomb_A < 0.0f || !egrfw_isfinite(cfg->brk_open_A) || cfg->brk_open_A < 0.0f ||
+        !egrfw_isfinite(cfg->brk_close_A) || cfg->brk_close_A < 0.0f || cfg->pulse_ticks < 1u ||
+        cfg->pulse_ticks > 30u || cfg->settle_ticks < 1u) {
+        return EGRFW_ERR_PARAM;
+    }
+    if (egrfw_table_check(&cfg->ff_open) != EGRFW_OK || egrfw_table_check(&cfg->ff_close) != EGRFW_OK ||
+        egrfw_table_check(&cfg->kin) != EGRFW_OK) {
+        return EGRFW_ERR_PARAM;
+    }
+    p->cfg = *cfg;
+    egrfw_precision_reset(p);
+    return EGRFW_OK;
+}
+
+void egrfw_precision_reset(egrfw_precision_t *p)
+{
+    p->y1 = 0.0f;
+    p->y2 = 0.0f;
+    p->v_hat = 0.0f;
+    p->x_est = 0.0f;
+    p->e = 0.0f;
+    p->ref_last = 0.0f;
+    p->pulse_A[0] = p->cfg.pulse_init_A;
+    p->pulse_A[1] = p->cfg.pulse_init_A;
+    p->brk_A[0] = p->cfg.brk_open_A;
+    p->brk_A[1] = p->cfg.brk_close_A;
+    p->brk_bump_A = 0.0f;
+    p->brk_last_A = 0.0f;
+    p->a_brake = p->cfg.a_brake_pct_s2;
+    p->acc_ticks = 0u;
+    p->acc_x0 = 0.0f;
+    p->pulse_y0 = 0.0f;
+    p->pulse_e0 = 0.0f;
+    p->pulse_duty = 0.0f;
+    p->ff_A = 0.0f;
+    p->i_ref = 0.0f;
+    p->pulses = 0u;
+    p->misses = 0u;
+    p->pulse_w[0] = p->cfg.pulse_ticks;
+    p->pulse_w[1] = p->cfg.pulse_ticks;
+    p->pulse_ticks = p->cfg.pulse_ticks;
+    p->pulse_sat = 0u;
+    p->still = 0u;
+    p->far = 0u;
+    p->phase = EGRFW_PREC_SETTLE;
+    p->pulse_dir = 0u;
+    p->pulse_pending = 0u;
+    p->fast_count = 0u;
+    p->started = 0u;
+}
+
+/* See the note in proposed.c: a table config may be read as a table. */
+static float egrfw_prec_tab(const egrfw_table_cfg_t *t, float x)
+{
+    return egrfw_table_eval((const egrfw_table_t *)(const void *)t, x);
+}
+
+static float egrfw_prec_elastic(const egrfw_precision_t *p, float x)
+{
+    return 0.5f * (egrfw_prec_tab(&p->cfg.ff_open, x) + egrfw_prec_tab(&p->cfg.ff_close, x));
+}
+
+/* After a stop: adapt the pulse amplitude from the last pulse, pick the next phase. */
+static void egrfw_prec_decide(egrfw_precision_t *p, float e_meas)
+{
+    const float ae = egrfw_absf(e_meas);
+    if (p->pulse_pending) {
+        const float moved = p->pulse_dir ? (p->pulse_y0 - p->y1) : (p->y1 - p->pulse_y0);
+        float *pa = &p->pulse_A[p->pulse_dir];
+        uint8_t *pw = &p->pulse_w[p->pulse_dir];
+        if (moved < 0.05f && p->pulse_sat && *pw < 4u * p->cfg.pulse_ticks) {
+            (*pw)++;  /* amplitude at the voltage limit: widen the pulse instead */
+            if (p->misses < 4u) {
+                p->misses++;
+            }
+        } else if (moved < 0.05f) {
+            *pa += p->cfg.pulse_up_A * (float)(1u + p->misses);
+            if (p->misses < 4u) {
+                p->misses++;
+            }
+        } else if (moved > p->pulse_e0 + p->cfg.hold_band_pct && *pw > p->cfg.pulse_ticks) {
+            (*pw)--;
+            p->misses = 0u;
+        } else if (moved > p->pulse_e0 + p->cfg.hold_band_pct) {
+            *pa -= p->cfg.pulse_down_A;
+            p->misses = 0u;
+        } else {
+            p->misses = 0u;
+            /* landed: keep */
+        }
+        *pa = egrfw_clampf(*pa, p->cfg.pulse_min_A, p->cfg.pulse_max_A);
+        p->pulse_pending = 0u;
+    }
+    if (ae <= p->cfg.hold_band_pct) {
+        p->phase = EGRFW_PREC_HOLD;
+        p->far = 0u;
+    } else if (ae > p->cfg.e_move_pct) {
+        p->phase = EGRFW_PREC_MOVE;
+    } else {
+        p->phase = EGRFW_PREC_PULSE;
+    }
+}
+
+float egrfw_precision_step(egrfw_precision_t *p, float ref_pct, float pos_pct)
+{
+    const egrfw_precision_cfg_t *c = &p->cfg;
+    float e_meas;
+    float ae;
+    float i;
+
+    if (!p->started) {
+        p->y1 = pos_pct;
+        p->y2 = pos_pct;
+        p->ref_last = ref_pct + 1.0f;  /* treated as a set-point change: phase chosen now */
+        p->started = 1u;
+    }
+    /* speed and lag-compensated position from the counts only */
+    {
+        const float dy = (pos_pct - p->y2) / (2.0f * c->ts_s);
+        p->v_hat += c->v_filt * (dy - p->v_hat);
+    }
+    if (pos_pct == p->y1) {
+        if (p->still < 0xFFFFu) {
+            p->still++;
+        }
+    } else {
+        p->still = 0u;
+    }
+    if (p->still >= 2u) {
+        p->v_hat = 0.0f;  /* counts unchanged for 1 ms: stopped (or slower than 0.1 %/ms) */
+    }
+    p->y2 = p->y1;
+    p->y1 = pos_pct;
+    p->x_est = pos_pct + c->lag_s * p->v_hat;
+    p->e = ref_pct - p->x_est;
+    e_meas = ref_pct - pos_pct;
+    ae = egrfw_absf(p->e);
+
+    if (ref_pct != p->ref_last) {
+        p->ref_last = ref_pct;
+        p->pulse_pending = 0u;
+        if (p->fast_count == 0u) {
+            p->phase = (ae > c->e_move_pct) ? EGRFW_PREC_MOVE : EGRFW_PREC_SETTLE;
+        }
+    }
+
+    switch (p->phase) {
+    case EGRFW_PREC_MOVE: {
+        const float s = (p->e >= 0.0f) ? 1.0f : -1.0f;
+        const float ab = p->a_brake * egrfw_prec_tab(&c->kin, ref_pct);
+        const float vr = s * egrfw_minf(c->v_max_pct_s, egrfw_prec_sqrt(2.0f * ab * ae));
+        const float ff = (s > 0.0f) ? egrfw_prec_tab(&c->ff_open, p->x_est) : egrfw_prec_tab(&c->ff_close, p->x_est);
+        float u = c->kv_A_per_pct_s * (vr - p->v_hat) + s * c->coulomb_A;
+        const uint8_t dir = (uint8_t)(s < 0.0f);
+        if (p->still >= 2u) {
+            /* stuck: at least the learned breakaway, plus a ramp while it holds */
+            float mag = (u * s > 0.0f) ? egrfw_absf(u) : 0.0f;
+            mag = egrfw_maxf(mag, p->brk_A[dir]) + p->brk_bump_A;
+            u = s * egrfw_minf(mag, 2.0f * c->i_max_A);
+            p->brk_last_A = egrfw_absf(u);
+            p->brk_bump_A = egrfw_minf(p->brk_bump_A + c->brk_ramp_A_per_s * c->ts_s, c->i_max_A);
+        } else if (p->acc_ticks > 0u) {
+            /* accelerating from a stop: time to reach acc_v_pct_s gives the valve's
+             * acceleration; braking is scaled from it (heavier valve: earlier braking) */
+            p->acc_ticks++;
+            if (p->v_hat * s >= c->acc_v_pct_s) {
+                const float acc = c->acc_v_pct_s / ((float)(p->acc_ticks - 1u) * c->ts_s);
+                const float k0 = egrfw_maxf(egrfw_prec_tab(&c->kin, p->acc_x0), 0.1f);
+                p->a_brake = egrfw_clampf(c->acc_gain * acc / k0, c->a_brake_min_pct_s2, c->a_brake_pct_s2);
+                p->acc_ticks = 0u;
+            } else if (p->acc_ticks > 40u || p->v_hat * s < 0.0f) {
+                p->acc_ticks = 0u;
+            } else {
+                /* still accelerating */
+            }
+        }
+        if (p->still < 2u && p->brk_bump_A > 0.0f) {
+            /* broke away: learn the preload that worked; the counts show motion
+             * ~2 ms after breakaway, so discount that part of the ramp */
+            const float margin = 0.3f + 2.0e-3f * c->brk_ramp_A_per_s;
+            p->brk_A[dir] = egrfw_clampf(p->brk_last_A - margin, 0.5f * c->brk_open_A, c->i_max_A);
+            p->brk_bump_A = 0.0f;
+            p->acc_ticks = (ae > 4.0f * c->e_move_pct) ? 1u : 0u;
+            p->acc_x0 = pos_pct;
+        }
+        p->ff_A = ff;
+        i = ff + u;
+        if (ae < c->e_move_pct && egrfw_absf(p->v_hat) * c->lag_s < c->hold_band_pct) {
+            p->brk_bump_A = 0.0f;
+            p->phase = EGRFW_PREC_SETTLE;
+            p->still = 0u;
+            i = egrfw_prec_elastic(p, pos_pct);
+            p->ff_A = i;
+        }
+        break;
+    }
+    case EGRFW_PREC_PULSE: {
+        const uint8_t dir = (uint8_t)(e_meas < 0.0f);
+        const float amp = p->brk_A[dir] + p->pulse_A[dir] + c->pulse_gain_A_per_pct * egrfw_absf(e_meas);
+        p->pulse_dir = dir;
+        p->pulse_y0 = pos_pct;
+        p->pulse_e0 = egrfw_absf(e_meas);
+        /* peak current of a +d/-d pulse: d*vbat*pulse_ticks*fast_ts/L; vbat applied in fast() */
+        p->pulse_ticks = p->pulse_w[dir];
+        p->pulse_duty = amp * c->L_H / ((float)p->pulse_ticks * c->fast_ts_s);
+        p->fast_count = (uint8_t)(2u * p->pulse_ticks);
+        p->pulse_pending = 1u;
+        p->pulse_sat = 0u;
+        p->pulses++;
+        p->phase = EGRFW_PREC_SETTLE;
+        p->still = 0u;
+        i = egrfw_prec_elastic(p, pos_pct);
+        p->ff_A = i;
+        break;
+    }
+    case EGRFW_PREC_HOLD:
+        i = egrfw_prec_elastic(p, pos_pct);
+        p->ff_A = i;
+        if (egrfw_absf(e_meas) > c->hold_band_pct + 0.1f) {
+            if (p->far < 0xFFFFu) {
+                p->far++;
+            }
+        } else {
+            p->far = 0u;
+        }
+        if (p->far >= c->settle_ticks) {
+            egrfw_prec_decide(p, e_meas);
+        }
+        break;
+    default: /* SETTLE */
+        i = egrfw_prec_elastic(p, pos_pct);
+        p->ff_A = i;
+        if (p->fast_count == 0u && ae > c->e_move_pct) {
+            /* drifting or thrown away from the target: brake and approach actively */
+            p->phase = EGRFW_PREC_MOVE;
+            p->pulse_pending = 0u;
+        } else if (p->fast_count == 0u && p->still >= c->settle_ticks) {
+            egrfw_prec_decide(p, e_meas);
+        }
+        break;
+    }
+    p->i_ref = egrfw_clampf(i, -c->i_max_A, c->i_max_A);
+    return p->i_ref;
+}
+
+uint8_t egrfw_precision_fast(egrfw_precision_t *p, float vbat_V, float *duty)
+{
+    float d;
+    if (p->fast_count == 0u) {
+        return 0u;
+    }
+    d = p->pulse_duty / egrfw_maxf(vbat_V, 6.0f);
+    if (d >= 1.0f) {
+        d = 1.0f;
+        p->pulse_sat = 1u;
+    }
+    if (p->fast_count <= p->pulse_ticks) {
+        d = -d;  /* second half: bring the current back */
+    }
+    if (p->pulse_dir) {
+        d = -d;
+    }
+    p->fast_count--;
+    *duty = d;
+    return 1u;
+}

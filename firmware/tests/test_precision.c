@@ -1,0 +1,131 @@
+#include "test_util.h"
+#include "egrfw/ctrl.h"
+#include "egrfw/precision.h"
+
+static egrfw_precision_cfg_t cfg_default(void)
+{
+    egrfw_ctrl_cfg_t cc;
+    egrfw_ctrl_cfg_default(&cc);
+    cc.precision.ff_open.n = 2u;
+    cc.precision.ff_open.x[0] = 0.0f;
+    cc.precision.ff_open.x[1] = 100.0f;
+    cc.precision.ff_open.y[0] = 1.3f;
+    cc.precision.ff_open.y[1] = 6.6f;
+    cc.precision.ff_close = cc.precision.ff_open;
+    cc.precision.ff_close.y[0] = 0.7f;
+    cc.precision.ff_close.y[1] = 6.0f;
+    return cc.precision;
+}
+
+static void test_init_rejects_bad_params(void **state)
+{
+    egrfw_precision_t p;
+    egrfw_precision_cfg_t c = cfg_default();
+    (void)state;
+    assert_int_equal(egrfw_precision_init(&p, &c), EGRFW_OK);
+    c.hold_band_pct = c.e_move_pct;
+    assert_int_equal(egrfw_precision_init(&p, &c), EGRFW_ERR_PARAM);
+    c = cfg_default();
+    c.pulse_ticks = 0u;
+    assert_int_equal(egrfw_precision_init(&p, &c), EGRFW_ERR_PARAM);
+    c = cfg_default();
+    c.ff_open.n = 0u;
+    assert_int_equal(egrfw_precision_init(&p, &c), EGRFW_ERR_PARAM);
+    c = cfg_default();
+    c.kin.n = 0u;
+    assert_int_equal(egrfw_precision_init(&p, &c), EGRFW_ERR_PARAM);
+    c = cfg_default();
+    c.a_brake_min_pct_s2 = 2.0f * c.a_brake_pct_s2;
+    assert_int_equal(egrfw_precision_init(&p, &c), EGRFW_ERR_PARAM);
+    c = cfg_default();
+    c.kv_A_per_pct_s = -1.0f;
+    assert_int_equal(egrfw_precision_init(&p, &c), EGRFW_ERR_PARAM);
+}
+
+/* Large error from standstill: MOVE, current towards the target, preloaded to breakaway. */
+static void test_move_preloads_breakaway(void **state)
+{
+    egrfw_precision_t p;
+    egrfw_precision_cfg_t c = cfg_default();
+    float i = 0.0f;
+    int k;
+    (void)state;
+    assert_int_equal(egrfw_precision_init(&p, &c), EGRFW_OK);
+    for (k = 0; k < 5; k++) {
+        i = egrfw_precision_step(&p, 0.0f, 0.0f);
+    }
+    for (k = 0; k < 3; k++) {
+        i = egrfw_precision_step(&p, 50.0f, 0.0f);
+    }
+    assert_int_equal(p.phase, EGRFW_PREC_MOVE);
+    assert_true(i - p.ff_A >= c.brk_open_A);
+    assert_true(i <= c.i_max_A);
+    /* closing */
+    egrfw_precision_reset(&p);
+    for (k = 0; k < 3; k++) {
+        i = egrfw_precision_step(&p, 10.0f, 60.0f);
+    }
+    assert_true(i < 0.0f);
+    assert_true(i >= -c.i_max_A);
+}
+
+/* Inside the hold band: spring feed-forward only, no integration, stays constant. */
+static void test_hold_is_feedforward_only(void **state)
+{
+    egrfw_precision_t p;
+    egrfw_precision_cfg_t c = cfg_default();
+    float i = 0.0f;
+    int k;
+    (void)state;
+    assert_int_equal(egrfw_precision_init(&p, &c), EGRFW_OK);
+    for (k = 0; k < 1000; k++) {
+        i = egrfw_precision_step(&p, 50.05f, 50.0f);
+    }
+    assert_int_equal(p.phase, EGRFW_PREC_HOLD);
+    assert_float_equal(i, 0.5f * (1.3f + 6.6f + 0.7f + 6.0f) * 0.5f, 1e-4f);
+    assert_int_equal(p.pulses, 0u);
+}
+
+/* Small error, stuck: one pulse (+d then -d at 20 kHz), amplitude adapted up if it did not move. */
+static void test_pulse_and_adaptation(void **state)
+{
+    egrfw_precision_t p;
+    egrfw_precision_cfg_t c = cfg_default();
+    float duty = 0.0f;
+    float a0;
+    int k;
+    int fast = 0;
+    (void)state;
+    assert_int_equal(egrfw_precision_init(&p, &c), EGRFW_OK);
+    a0 = p.pulse_A[0];
+    for (k = 0; k < 40 && p.pulses == 0u; k++) {
+        (void)egrfw_precision_step(&p, 50.3f, 50.0f);
+    }
+    assert_int_equal(p.pulses, 1u);
+    assert_int_equal(p.pulse_dir, 0u);
+    while (egrfw_precision_fast(&p, 12.0f, &duty)) {
+        if (fast < (int)c.pulse_ticks) {
+            assert_true(duty > 0.0f);
+        } else {
+            assert_true(duty < 0.0f);
+        }
+        fast++;
+    }
+    assert_int_equal(fast, 2 * (int)c.pulse_ticks);
+    /* the valve did not move: the next decision raises the amplitude */
+    for (k = 0; k < 40 && p.pulses == 1u; k++) {
+        (void)egrfw_precision_step(&p, 50.3f, 50.0f);
+    }
+    assert_float_equal(p.pulse_A[0], a0 + c.pulse_up_A, 1e-5f);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_init_rejects_bad_params),
+        cmocka_unit_test(test_move_preloads_breakaway),
+        cmocka_unit_test(test_hold_is_feedforward_only),
+        cmocka_unit_test(test_pulse_and_adaptation),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

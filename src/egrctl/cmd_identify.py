@@ -1,0 +1,80 @@
+"""`egrctl identify`: the paper's friction and spring procedures, on the SIL bench or from a log.
+
+    egrctl identify --valve FILE --json PATH [--log-out PATH] [--calibration-out PATH] [--plots DIR]
+    egrctl identify --log FILE [--channel-map MAP ...] --json PATH [--calibration-out PATH] [--plots DIR]
+
+With --valve the firmware routines run against the simulated valve, the bench
+log is written (default: next to the JSON, `<stem>_bench.mf4`) and read back:
+the analysis is the same code path as for a recorded log. Both write the
+DESIGN section 6 keys to the JSON, a calibration TOML (default
+`<stem>_calibration.toml`, usable with `egrctl.sil.simulate(..., calibration=...)`)
+and the plots of the paper's Figs. 2-4 (default folder `<stem>_plots`).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from .errors import EgrctlError
+
+
+def cmd_identify(args: argparse.Namespace) -> int:
+    from .identify import analyse, run_bench, save_outputs, true_values
+    from .logs import parse_channel_map, read_log, write_log
+    from .valve import default_valve_path, load_valve
+
+    json_path = Path(args.json)
+    stem = json_path.with_suffix("")
+    cal_path = Path(args.calibration_out) if args.calibration_out else Path(f"{stem}_calibration.toml")
+    plots = None if args.no_plots else (Path(args.plots) if args.plots else Path(f"{stem}_plots"))
+    valve_path = args.valve_file
+    if args.log is None and valve_path is None:
+        raise EgrctlError("give --valve FILE (run the bench in SIL) or --log FILE (analyse a recorded log)")
+    valve = load_valve(valve_path if valve_path is not None else default_valve_path())
+    if args.log is not None:
+        if args.log_out:
+            raise EgrctlError("--log-out is only for --valve runs (the SIL bench writes the log)")
+        log_path = Path(args.log)
+        cmap = parse_channel_map(args.channel_map)
+    else:
+        if args.channel_map:
+            raise EgrctlError("--channel-map is only for --log")
+        log_path = Path(args.log_out) if args.log_out else Path(f"{stem}_bench.mf4")
+        write_log(log_path, run_bench(valve, seed=args.seed))
+        cmap = {}
+    log = read_log(log_path, cmap, i_max_A=valve.params["i_max_A"])
+    an = analyse(log, source=str(log_path))
+    if args.log is None:
+        an["result"]["true"] = true_values(valve)
+        an["result"]["valve"] = valve.name
+    an["result"]["log"] = str(log_path)
+    an["result"]["calibration"] = str(cal_path)
+    save_outputs(an, json_path, cal_path)
+    if plots is not None:
+        from .plots_identify import plot_identification
+
+        plot_identification(an, log, plots, valve.name if args.log is None else log_path.name)
+    r = an["result"]
+    print(
+        f"Stribeck {r['stribeck_velocity_rpm']:.2f} rpm, Tc {r['coulomb_friction_A']:.3f} A, "
+        f"Ts open {r['static_friction_A']['opening']:.2f} A / close {r['static_friction_A']['closing']:.2f} A, "
+        f"B {r['viscous_gain_A_per_rpm']:.5f} A/rpm -> {json_path}, {cal_path}"
+    )
+    return 0
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser("identify", help="identify friction and spring: SIL bench run (--valve) or a recorded log (--log)")
+    p.add_argument("--valve", dest="valve_file", default=None, help="valve TOML: run the bench procedures in SIL (also the i_max for the unit check of --log)")
+    p.add_argument("--log", default=None, help="recorded bench log (.csv or .mf4) to analyse")
+    p.add_argument("--channel-map", action="append", default=None, metavar="MAP",
+                   help="TOML file or NAME=LOG_NAME pairs mapping log channels onto time_s, current_A, position_pct, duty, vbat_V, speed_rpm, phase")
+    p.add_argument("--json", required=True, help="output JSON with the DESIGN section 6 keys")
+    p.add_argument("--log-out", default=None, help="bench log written by a --valve run (.mf4 or .csv; default <json stem>_bench.mf4)")
+    p.add_argument("--calibration-out", default=None, help="calibration TOML (default <json stem>_calibration.toml)")
+    p.add_argument("--plots", default=None, help="folder for the Figs. 2-4 plots (default <json stem>_plots)")
+    p.add_argument("--no-plots", action="store_true", help="skip the plots")
+    p.add_argument("--seed", type=int, default=0, help="sensor-noise seed of the SIL run")
+    p.set_defaults(func=cmd_identify)

@@ -1,0 +1,426 @@
+"""Identification of friction and spring (paper Section 2.2): the SIL bench run and the log analysis.
+
+The firmware routines (firmware/src/ident.c) drive the procedures and the log
+records them; `analyse(log)` is the one analysis for simulated and real logs.
+The log is segmented by its `phase` channel (egrfw_ident_t.code =
+phase*10000 + step*10 + sub).
+
+Results (DESIGN section 6), all in A-eq (torque / kt):
+- stribeck_velocity_rpm: the speed of lowest steady friction current. The
+  friction per sweep speed is half the difference of the opening and closing
+  mean currents over the same positions (the elastic spring cancels); the
+  minimum is located on the Stribeck curve (11) fitted to those points.
+- spring_map: elastic spring = mean of the opening and closing curves at the
+  spring speed; their half-difference is the gear friction at that speed plus
+  the spring's Coulomb part T_spr_col*sin(phi). The two are separated by
+  regressing the half-difference on dpos/dtheta (which is proportional to
+  sin(phi)) measured in the same passes: the constant is the gear friction.
+- viscous_gain_A_per_rpm: B from the steady friction at 100 and 300 rpm at the
+  same positions, (13)-(15); the window is where the elastic spring is
+  flattest, so the position-sensor lag does not leak spring into B.
+- coulomb_friction_A: Tc = F(w) - B*w (without the viscous part), the spring
+  Coulomb part at the window removed.
+- static_friction_A.{opening,closing}: peak current of each standstill ramp at
+  breakaway minus the elastic spring at that position, averaged over positions.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._native import ffi, lib
+from .calibration import TABLE_POINTS, Calibration
+from .errors import EgrctlError
+from .plant import PERIOD_S, c_model, c_state
+from .valve import Valve
+
+RPM = math.pi / 30.0
+LOG_DECIM = 10  # bench log at 2 kHz (current averaged over each row)
+
+PH_STRIBECK, PH_SPRING, PH_VISCOUS, PH_STATIC, PH_DONE, PH_ABORTED = 1, 2, 3, 4, 5, 6
+SUB_TRANSIT, SUB_OPEN, SUB_CLOSE, SUB_SETTLE, SUB_RAMP_OPEN, SUB_RAMP_CLOSE, SUB_BRAKE = range(7)
+ABORT_REASONS = {
+    1: "the valve did not move (no motion within the timeout)",
+    2: "no breakaway before the current limit",
+    3: "sensor fault (position ADC out of range or no speed sensor)",
+    4: "end stop reached",
+    5: "aborted by the user",
+}
+
+
+# ---------------------------------------------------------------- SIL bench
+
+
+def bench_config(valve: Valve, **overrides: float) -> Any:
+    from .tuning import ADC_MARGIN, CURRENT_LOOP_BANDWIDTH_HZ
+
+    p = valve.params
+    cfg = ffi.new("egrfw_ident_cfg_t *")
+    lib.egrfw_ident_cfg_default(cfg)
+    wc = 2 * math.pi * CURRENT_LOOP_BANDWIDTH_HZ
+    cfg.current_loop.kp_V_per_A = p["L_H"] * wc
+    cfg.current_loop.ki_V_per_As = p["R_ohm"] * wc
+    cfg.current_loop.ts_s = PERIOD_S
+    cfg.current_loop.i_max_A = p["i_max_A"]
+    cfg.ramp_loop = cfg.current_loop
+    cfg.ramp_loop.kp_V_per_A = p["L_H"] * wc / 10  # the paper's "small gain" for the ramps
+    cfg.ramp_loop.ki_V_per_As = p["R_ohm"] * wc / 10
+    a0, a100 = int(p["pos_adc_at_0pct"]), int(p["pos_adc_at_100pct"])
+    full = 2 ** int(p["pos_adc_bits"]) - 1
+    cfg.adc_at_0pct, cfg.adc_at_100pct = a0, a100
+    cfg.adc_valid_min, cfg.adc_valid_max = max(0, a0 - ADC_MARGIN), min(full, a100 + ADC_MARGIN)
+    for k, v in overrides.items():
+        setattr(cfg, k, v)
+    return cfg
+
+
+def run_bench(valve: Valve, seed: int = 0, max_s: float = 300.0, **overrides: float) -> dict[str, np.ndarray]:
+    """Run the firmware identification routines against the plant; returns the bench log."""
+    cfg = bench_config(valve, **overrides)
+    ident = ffi.new("egrfw_ident_t *")
+    if lib.egrfw_ident_init(ident, cfg) != 0:
+        raise EgrctlError("firmware rejected the identification configuration")
+    model = c_model(valve)
+    state = c_state(model, 0.0, seed)
+    lib.egrfw_ident_start(ident)
+    n_max = int(max_s / PERIOD_S)
+    rows = n_max // LOG_DECIM + 1
+    arrs = {k: np.zeros(rows) for k in ("time_s", "current_A", "position_pct", "duty", "vbat_V", "speed_rpm", "position_true_pct")}
+    arrs["phase"] = np.zeros(rows, dtype=np.uint32)
+    log_c = ffi.new("egr_sil_ident_log_t *")
+    for k, a in arrs.items():
+        setattr(log_c, k, ffi.cast("uint32_t *" if a.dtype == np.uint32 else "double *", ffi.from_buffer(a)))
+    n = lib.egr_sil_ident_run(model, state, ident, n_max, LOG_DECIM, 100 * LOG_DECIM, rows, log_c)
+    if ident.phase == PH_ABORTED:
+        raise EgrctlError(
+            f"identification aborted in phase {ident.code // 10000} step {(ident.code // 10) % 1000}: "
+            f"{ABORT_REASONS.get(ident.abort_reason, f'reason {ident.abort_reason}')}"
+        )
+    if ident.phase != PH_DONE:
+        raise EgrctlError(f"identification did not finish within {max_s:g} s of simulated time")
+    log = {k: a[:n].astype(float) for k, a in arrs.items()}
+    return log
+
+
+# ---------------------------------------------------------------- analysis
+
+
+@dataclass
+class _Codes:
+    phase: np.ndarray
+    step: np.ndarray
+    sub: np.ndarray
+
+
+def _codes(log: dict[str, np.ndarray]) -> _Codes:
+    c = np.rint(log["phase"]).astype(np.int64)
+    return _Codes(c // 10000, (c // 10) % 1000, c % 10)
+
+
+def _need(cond: bool, what: str) -> None:
+    if not cond:
+        raise EgrctlError(f"log does not contain {what}")
+
+
+def _steady(speed: np.ndarray) -> np.ndarray:
+    """Samples whose speed is within 5 % of the pass median (the settled part)."""
+    med = np.median(speed)
+    return np.abs(speed - med) <= 0.05 * abs(med) + 0.2
+
+
+def _pass_mean(log: dict[str, np.ndarray], sel: np.ndarray, lo: float, hi: float) -> tuple[float, float, int] | None:
+    pos = log["position_pct"]
+    w = sel & (pos >= lo) & (pos <= hi)
+    if np.count_nonzero(w) < 5:
+        return None
+    spd = log["speed_rpm"][w]
+    st = _steady(spd)
+    if np.count_nonzero(st) < 0.8 * st.size or abs(np.median(spd)) < 0.5 or np.any(spd * np.sign(np.median(spd)) <= 0):
+        return None  # stick-slip or not settled
+    return float(np.mean(log["current_A"][w])), float(np.mean(np.abs(spd))), int(np.count_nonzero(w))
+
+
+def _stribeck(log: dict[str, np.ndarray], cd: _Codes, lo: float, hi: float) -> dict[str, Any]:
+    steps = np.unique(cd.step[cd.phase == PH_STRIBECK])
+    pts = []
+    for k in steps:
+        base = (cd.phase == PH_STRIBECK) & (cd.step == k)
+        o = _pass_mean(log, base & (cd.sub == SUB_OPEN), lo, hi)
+        c = _pass_mean(log, base & (cd.sub == SUB_CLOSE), lo, hi)
+        if o is None or c is None:
+            continue
+        pts.append((0.5 * (o[1] + c[1]), 0.5 * (o[0] - c[0])))
+    _need(len(pts) >= 5, "enough steady Stribeck sweep passes (phase 1; need 5 speeds)")
+    w = np.array([p[0] for p in pts])
+    f = np.array([p[1] for p in pts])
+    order = np.argsort(w)
+    w, f = w[order], f[order]
+    # Stribeck curve (11): f = c + b w + A exp(-(w/ws)^2). c, b from the points past the
+    # Stribeck region (the exp term is negligible), then A, ws from the log of the residual.
+    hi_sel = (w >= 2.0 * w[np.argmin(f)]) & (w <= 120.0)
+    if np.count_nonzero(hi_sel) < 2:
+        hi_sel = w >= w[np.argmin(f)]
+    b, c = np.polyfit(w[hi_sel], f[hi_sel], 1)
+    r = f - (c + b * w)
+    lo_sel = (w < w[np.argmin(f)] * 1.3) & (r > 0.004)
+    w_min_raw = float(w[np.argmin(f)])
+    if np.count_nonzero(lo_sel) >= 2:
+        wt = r[lo_sel]  # weight by the residual: relative errors are larger at small residuals
+        slope, lnA = np.polyfit(w[lo_sel] ** 2, np.log(r[lo_sel]), 1, w=wt)
+        if slope < 0:
+            ws = math.sqrt(-1.0 / slope)
+            amp = math.exp(lnA)
+            grid = np.linspace(max(1.0, w[0] * 0.5), w[-1], 200001)
+            model = c + b * grid + amp * np.exp(-((grid / ws) ** 2))
+            w_str = float(grid[np.argmin(model)])
+            return {"stribeck_velocity_rpm": w_str, "points_rpm": w, "points_A": f, "fit": (c, b, amp, ws), "raw_minimum_rpm": w_min_raw}
+    return {"stribeck_velocity_rpm": w_min_raw, "points_rpm": w, "points_A": f, "fit": None, "raw_minimum_rpm": w_min_raw}
+
+
+def _binned(log: dict[str, np.ndarray], sel: np.ndarray, edges: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean current and dpos/dtheta (% per rad) per position bin of one steady pass."""
+    pos = log["position_pct"][sel]
+    cur = log["current_A"][sel]
+    spd = log["speed_rpm"][sel]
+    t = log["time_s"][sel]
+    st = _steady(spd)
+    pos, cur, spd, t = pos[st], cur[st], spd[st], t[st]
+    dt = np.gradient(t) if t.size > 1 else np.zeros_like(t)
+    idx = np.digitize(pos, edges) - 1
+    nb = edges.size - 1
+    m = np.full(nb, np.nan)
+    g = np.full(nb, np.nan)
+    for j in range(nb):
+        s = idx == j
+        if np.count_nonzero(s) >= 3:
+            m[j] = np.mean(cur[s])
+    # dpos/dtheta from a smooth fit of position against the integrated angle
+    theta = np.cumsum(np.abs(spd) * RPM * dt)
+    if theta.size > 20:
+        coef = np.polyfit(theta, pos, 5)
+        der = np.polyval(np.polyder(coef), theta)
+        for j in range(nb):
+            s = idx == j
+            if np.count_nonzero(s) >= 3:
+                g[j] = abs(np.mean(der[s]))
+    return 0.5 * (edges[:-1] + edges[1:]), m, g
+
+
+def _spring(log: dict[str, np.ndarray], cd: _Codes) -> dict[str, Any]:
+    base = (cd.phase == PH_SPRING) & (cd.step == 0)
+    so, sc = base & (cd.sub == SUB_OPEN), base & (cd.sub == SUB_CLOSE)
+    _need(np.count_nonzero(so) > 50 and np.count_nonzero(sc) > 50, "the spring-map passes (phase 2)")
+    pos = log["position_pct"]
+    lo = max(np.min(pos[so]), np.min(pos[sc]))
+    hi = min(np.max(pos[so]), np.max(pos[sc]))
+    edges = np.arange(math.floor(lo), math.ceil(hi) + 1e-9, 1.0)
+    centers, mo, go = _binned(log, so, edges)
+    _, mc, gc = _binned(log, sc, edges)
+    ok = np.isfinite(mo) & np.isfinite(mc) & np.isfinite(go) & np.isfinite(gc)
+    _need(np.count_nonzero(ok) >= 20, "steady spring-map passes over at least 20 % of the stroke")
+    x, el, half = centers[ok], 0.5 * (mo[ok] + mc[ok]), 0.5 * (mo[ok] - mc[ok])
+    g = 0.5 * (go[ok] + gc[ok])
+    # half = F_gear(w_spring) + k * g  (spring Coulomb part proportional to sin(phi) ~ dpos/dtheta)
+    k_g, f_gear = np.polyfit(g, half, 1)
+    col = k_g * g
+    deg = 6
+    el_fit = np.polyfit(x, el, deg)
+    col_fit = np.polyfit(x, col, 3)
+    spd = np.abs(log["speed_rpm"][so | sc])
+    return {
+        "x": x,
+        "el": el,
+        "half": half,
+        "g": g,
+        "col": col,
+        "el_fit": el_fit,
+        "col_fit": col_fit,
+        "k_g": float(k_g),
+        "gear_friction_A": float(f_gear),
+        "speed_rpm": float(np.median(spd)),
+        "range": (float(x[0]), float(x[-1])),
+    }
+
+
+def _el(sp: dict[str, Any], p: Any) -> Any:
+    return np.polyval(sp["el_fit"], p)
+
+
+def _col(sp: dict[str, Any], p: Any) -> Any:
+    return np.polyval(sp["col_fit"], p)
+
+
+def _viscous(log: dict[str, np.ndarray], cd: _Codes, sp: dict[str, Any]) -> dict[str, Any]:
+    sel_ph = cd.phase == PH_VISCOUS
+    _need(np.count_nonzero(sel_ph) > 20, "the 100/300 rpm passes (phase 3)")
+    pos = log["position_pct"]
+    lo_p, hi_p = np.min(pos[sel_ph]) + 5.0, np.max(pos[sel_ph]) - 5.0
+    # window of 10 % where the elastic spring is flattest (lag of the position sensor cancels)
+    grid = np.linspace(max(lo_p, sp["range"][0]) + 5, min(hi_p, sp["range"][1]) - 5, 400)
+    _need(grid.size > 0 and grid[-1] > grid[0], "100/300 rpm passes that overlap the spring map")
+    slope = np.abs(np.polyval(np.polyder(sp["el_fit"]), grid))
+    pc = float(grid[np.argmin(slope)])
+    wlo, whi = pc - 5.0, pc + 5.0
+    speeds: dict[int, list[tuple[float, float]]] = {0: [], 1: []}
+    for k in np.unique(cd.step[sel_ph]):
+        base = sel_ph & (cd.step == k)
+        o = _pass_mean(log, base & (cd.sub == SUB_OPEN), wlo, whi)
+        c = _pass_mean(log, base & (cd.sub == SUB_CLOSE), wlo, whi)
+        if o is None or c is None:
+            continue
+        speeds[int(k) % 2].append((0.5 * (o[1] + c[1]), 0.5 * (o[0] - c[0])))
+    _need(bool(speeds[0]) and bool(speeds[1]), "steady passes at both speeds of the viscous procedure (phase 3)")
+    w1, f1 = np.mean(speeds[0], axis=0)
+    w2, f2 = np.mean(speeds[1], axis=0)
+    _need(abs(w2 - w1) > 10.0, "two distinct speeds in the viscous procedure")
+    B = (f2 - f1) / (w2 - w1)
+    col_w = float(np.mean(_col(sp, np.linspace(wlo, whi, 50))))
+    tc = 0.5 * ((f1 - B * w1) + (f2 - B * w2)) - col_w
+    return {"B": float(B), "Tc": float(tc), "w": (float(w1), float(w2)), "F": (float(f1), float(f2)), "window_pct": (wlo, whi), "spring_coulomb_A": col_w}
+
+
+def _static(log: dict[str, np.ndarray], cd: _Codes, sp: dict[str, Any]) -> dict[str, Any]:
+    sel_ph = cd.phase == PH_STATIC
+    cur = log["current_A"]
+    # the log current is already a 0.5 ms mean; smooth to 1.5 ms against noise
+    kern = np.ones(3) / 3
+    out: dict[str, list[tuple[float, float, float]]] = {"opening": [], "closing": []}
+    t = log["time_s"]
+    for k in np.unique(cd.step[sel_ph]):
+        for sub, key, sign in ((SUB_RAMP_OPEN, "opening", 1.0), (SUB_RAMP_CLOSE, "closing", -1.0)):
+            idx = np.flatnonzero(sel_ph & (cd.step == k) & (cd.sub == sub))
+            if idx.size < 10:
+                continue
+            end = min(cur.size, idx[-1] + 1 + int(round(0.02 / max(np.median(np.diff(t)), 1e-6))))
+            seg = np.arange(idx[0], end)
+            sm = np.convolve(cur[seg], kern, mode="same")
+            sm[0], sm[-1] = cur[seg[0]], cur[seg[-1]]
+            j = int(np.argmax(sign * sm))
+            peak = float(sm[j])
+            p = float(log["position_pct"][seg[j]])
+            out[key].append((p, peak, sign * (peak - float(_el(sp, p)))))
+    _need(bool(out["opening"]) and bool(out["closing"]), "standstill current ramps in both directions (phase 4)")
+    return {
+        "points": out,
+        "opening": float(np.mean([v[2] for v in out["opening"]])),
+        "closing": float(np.mean([v[2] for v in out["closing"]])),
+    }
+
+
+def analyse(log: dict[str, np.ndarray], points: np.ndarray = TABLE_POINTS, source: str = "<log>") -> dict[str, Any]:
+    """The DESIGN section 6 keys from a bench log, plus the Calibration and plot data."""
+    for ch in ("speed_rpm", "phase"):
+        if ch not in log:
+            raise EgrctlError(
+                f"{source}: the identification needs channel {ch!r} "
+                "(the bench speed sensor and the firmware procedure step id)"
+            )
+    cd = _codes(log)
+    present = set(np.unique(cd.phase).tolist())
+    missing = [n for ph, n in ((PH_STRIBECK, "Stribeck sweep"), (PH_SPRING, "spring map"), (PH_VISCOUS, "100/300 rpm"), (PH_STATIC, "static friction")) if ph not in present]
+    if missing:
+        raise EgrctlError(f"{source}: log too short or incomplete: no {', '.join(missing)} procedure in the phase channel")
+    strb = _stribeck(log, cd, 40.0, 60.0)
+    sp = _spring(log, cd)
+    vis = _viscous(log, cd, sp)
+    st = _static(log, cd, sp)
+    pts = np.asarray(points, dtype=float)
+    el = _el(sp, pts)
+    col = _col(sp, pts)
+    B = vis["B"]
+    cal = Calibration(
+        position_pct=pts,
+        spring_opening_A=el + col,
+        spring_closing_A=el - col,
+        static_friction_opening_A=st["opening"],
+        static_friction_closing_A=st["closing"],
+        coulomb_friction_A=vis["Tc"],
+        viscous_gain_A_per_rpm=B,
+        stribeck_velocity_rpm=strb["stribeck_velocity_rpm"],
+        source=f"identified from {source}",
+    )
+    for v in (cal.static_friction_opening_A, cal.static_friction_closing_A, cal.coulomb_friction_A, B, cal.stribeck_velocity_rpm):
+        if not (math.isfinite(v) and v >= 0):
+            raise EgrctlError(f"{source}: the analysis gave a non-physical value ({v:.4g}); is the log a complete bench run?")
+    result = {
+        "stribeck_velocity_rpm": cal.stribeck_velocity_rpm,
+        "coulomb_friction_A": cal.coulomb_friction_A,
+        "static_friction_A": {"opening": cal.static_friction_opening_A, "closing": cal.static_friction_closing_A},
+        "viscous_gain_A_per_rpm": B,
+        "spring_map": {
+            "position_pct": pts.tolist(),
+            "elastic_A": el.tolist(),
+            "direction_A": col.tolist(),
+            "opening_A": cal.spring_opening_A.tolist(),
+            "closing_A": cal.spring_closing_A.tolist(),
+        },
+        "details": {
+            "spring_speed_rpm": sp["speed_rpm"],
+            "gear_friction_at_spring_speed_A": sp["gear_friction_A"],
+            "viscous_speeds_rpm": list(vis["w"]),
+            "viscous_window_pct": list(vis["window_pct"]),
+            "stribeck_raw_minimum_rpm": strb["raw_minimum_rpm"],
+            "log_duration_s": float(log["time_s"][-1] - log["time_s"][0]),
+        },
+    }
+    return {"result": result, "calibration": cal, "stribeck": strb, "spring": sp, "viscous": vis, "static": st}
+
+
+def true_values(valve: Valve, points: np.ndarray = TABLE_POINTS) -> dict[str, Any]:
+    """The plant's own values in the same keys (for tests and the comparison table)."""
+    from .calibration import from_valve
+
+    cal = from_valve(valve, points)
+    return {
+        "stribeck_velocity_rpm": cal.stribeck_velocity_rpm,
+        "coulomb_friction_A": cal.coulomb_friction_A,
+        "static_friction_A": {"opening": cal.static_friction_opening_A, "closing": cal.static_friction_closing_A},
+        "viscous_gain_A_per_rpm": cal.viscous_gain_A_per_rpm,
+        "spring_map": {"position_pct": cal.position_pct.tolist(), "opening_A": cal.spring_opening_A.tolist(), "closing_A": cal.spring_closing_A.tolist()},
+    }
+
+
+def save_outputs(an: dict[str, Any], json_path: Path | None, cal_path: Path | None) -> None:
+    """Calibration first (atomic), then the JSON; nothing is written if the analysis failed."""
+    from .cli import write_json
+
+    if cal_path is not None:
+        an["calibration"].save(cal_path)
+    if json_path is not None:
+        write_json(json_path, an["result"])
+
+
+def compare_table(valves: list[Path]) -> str:
+    """Identified vs true for valve files (SIL bench run): the issue's closing table."""
+    from .valve import load_valve
+
+    lines = [f"{'valve':<15} {'key':<28} {'identified':>11} {'true':>11} {'error':>8}"]
+    for path in valves:
+        v = load_valve(path)
+        an = analyse(run_bench(v), source=str(path))
+        r, tv = an["result"], true_values(v)
+        rows = [
+            ("stribeck_velocity_rpm", r["stribeck_velocity_rpm"], tv["stribeck_velocity_rpm"]),
+            ("coulomb_friction_A", r["coulomb_friction_A"], tv["coulomb_friction_A"]),
+            ("static_friction_A.opening", r["static_friction_A"]["opening"], tv["static_friction_A"]["opening"]),
+            ("static_friction_A.closing", r["static_friction_A"]["closing"], tv["static_friction_A"]["closing"]),
+            ("viscous_gain_A_per_rpm", r["viscous_gain_A_per_rpm"], tv["viscous_gain_A_per_rpm"]),
+        ]
+        for key, a, b in rows:
+            lines.append(f"{v.name:<15} {key:<28} {a:>11.5g} {b:>11.5g} {100 * (a - b) / b:>+7.2f}%")
+        eo = np.max(np.abs(np.array(r["spring_map"]["opening_A"]) - tv["spring_map"]["opening_A"]))
+        ec = np.max(np.abs(np.array(r["spring_map"]["closing_A"]) - tv["spring_map"]["closing_A"]))
+        lines.append(f"{v.name:<15} {'spring_map max |err| open':<28} {eo:>11.4f} {'A-eq':>11}")
+        lines.append(f"{v.name:<15} {'spring_map max |err| close':<28} {ec:>11.4f} {'A-eq':>11}")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":  # python -m egrctl.identify valves/default.toml valves/high_friction.toml ...
+    import sys
+
+    print(compare_table([Path(a) for a in sys.argv[1:]] or [Path("valves/default.toml")]))

@@ -1,0 +1,73 @@
+"""The issue-5 staircase scenario: 0->10->30->80->50->51->49->5->95->60->59.5 %, each held 1 s.
+
+The metric definitions and targets live in metrics.py (target_hold_metrics).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from .bound import move_bound
+from .calibration import Calibration
+from .errors import EgrctlError
+from .metrics import TARGET_SMALL_STEP_PCT, segments_from_setpoint, target_hold_metrics
+from .sil import simulate
+from .valve import Valve
+
+STAIRCASE = (0.0, 10.0, 30.0, 80.0, 50.0, 51.0, 49.0, 5.0, 95.0, 60.0, 59.5)
+HOLD_S = 1.0
+
+
+def staircase_bounds(valve: Valve, levels: tuple[float, ...] = STAIRCASE) -> list[float | None]:
+    """Time-optimal bound per step; None for steps <= 10 % (their target is 100 ms).
+
+    A step the valve cannot make at full current (e.g. a stiff spring on a weak motor)
+    gets None as well; no controller can settle there, so the hold fails anyway.
+    """
+    out: list[float | None] = []
+    for a, b in zip(levels, levels[1:], strict=False):
+        if abs(b - a) <= TARGET_SMALL_STEP_PCT:
+            out.append(None)
+            continue
+        try:
+            out.append(move_bound(valve, a, b)["bound_s"])
+        except EgrctlError:
+            out.append(None)
+    return out
+
+
+def run_staircase(
+    valve: Valve,
+    controller: str,
+    *,
+    calibration: Calibration | None = None,
+    options: dict[str, float] | None = None,
+    seed: int = 0,
+    bounds: list[float | None] | None = None,
+    levels: tuple[float, ...] = STAIRCASE,
+) -> dict[str, Any]:
+    """Runs the staircase in one SIL call; returns per-hold metrics and the overall pass."""
+    steps = [(i * HOLD_S, float(x)) for i, x in enumerate(levels[1:])]
+    if bounds is None:
+        bounds = staircase_bounds(valve, levels)
+    r = simulate(valve, controller, steps, duration=len(steps) * HOLD_S, from_pct=levels[0],
+                 options=options, calibration=calibration, seed=seed)
+    a = r["arrays"]
+    segs = segments_from_setpoint(a["t"], a["setpoint_pct"], levels[0])
+    holds = []
+    for seg, b in zip(segs, bounds, strict=True):
+        m = target_hold_metrics(a["t"], a["position_pct"], a["stuck"], seg, b)
+        holds.append({"from_pct": seg.start_pct, "to_pct": seg.setpoint_pct, **m})
+    return {"controller": controller, "holds": holds, "pass": all(h["pass"] for h in holds)}
+
+
+def format_table(res: dict[str, Any]) -> str:
+    rows = [f"{'step %':>13} {'error %':>8} {'pp %':>6} {'settle ms':>9} {'limit ms':>8} {'bound ms':>8} {'over %':>6}  ok"]
+    for h in res["holds"]:
+        st = "-" if h["settling_time_s"] is None else f"{1e3 * h['settling_time_s']:.1f}"
+        bd = "-" if h["bound_s"] is None else f"{1e3 * h['bound_s']:.1f}"
+        rows.append(
+            f"{h['from_pct']:>5g} -> {h['to_pct']:<5g} {h['steady_error_pct']:>+8.3f} {h['pp_pct']:>6.3f} {st:>9} "
+            f"{1e3 * h['settle_limit_s']:>8.1f} {bd:>8} {h['overshoot_pct']:>6.3f}  {'yes' if h['pass'] else 'NO'}"
+        )
+    return "\n".join(rows)

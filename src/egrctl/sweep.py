@@ -1,0 +1,325 @@
+"""Tolerance sweep (issue 5): the staircase scenario on N valve variants.
+
+Variants are drawn from a tolerance spec (valves/tolerances.toml). Every variant
+runs every controller; the work is spread over a process pool (or a Dask
+cluster) with a rich progress bar; the summary has, per controller, the pass rate,
+percentiles of |steady error| and of settling time relative to its target, and
+the hunting rate.
+
+Calibration modes:
+  a: every variant runs the firmware configured for the nominal valve (its
+     calibration, current-loop gains, L and sensor lag): what a low-cost ECU ships.
+  b: each variant is identified first (the SIL bench run and analysis of
+     egrctl.identify) and runs with its identified calibration; R, L and the
+     sensor lag stay nominal (identification does not measure them).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import tomllib
+
+from .calibration import Calibration, from_valve
+from .errors import EgrctlError
+from .metrics import TARGET_PP_PCT
+from .scenario import run_staircase, staircase_bounds
+from .tuning import CONTROLLERS, CURRENT_LOOP_BANDWIDTH_HZ, precision_lag_s
+from .valve import FIELDS, Valve
+
+POSITION_CONTROLLERS = ("conventional", "proposed", "precision")
+MODES = ("a", "b")
+
+
+def load_tolerances(path: str | Path, nominal: Valve) -> dict[str, tuple[float, float]]:
+    """Parse and check a tolerance spec; returns {param: (low, high)}."""
+    path = Path(path)
+    where = str(path)
+    try:
+        doc = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise EgrctlError(f"tolerance file not found: {path}") from None
+    except IsADirectoryError:
+        raise EgrctlError(f"tolerance file is a directory: {path}") from None
+    except tomllib.TOMLDecodeError as e:
+        raise EgrctlError(f"{where}: not valid TOML: {e}") from None
+    tol = doc.get("tolerances")
+    if not isinstance(tol, dict) or not tol:
+        raise EgrctlError(f"{where}: needs a non-empty [tolerances] table")
+    out: dict[str, tuple[float, float]] = {}
+    for key, spec in tol.items():
+        if key not in FIELDS:
+            raise EgrctlError(f"{where}: [tolerances] {key}: not a valve parameter")
+        f = FIELDS[key]
+        if f.integer:
+            raise EgrctlError(f"{where}: [tolerances] {key}: whole-number parameters cannot be varied")
+        if not isinstance(spec, dict) or not spec:
+            raise EgrctlError(f"{where}: [tolerances] {key} must be a table such as {{ rel = 0.2 }}")
+        kinds = set(spec)
+        for k, v in spec.items():
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise EgrctlError(f"{where}: [tolerances] {key}.{k} must be a finite number, got {v!r}")
+        nom = nominal.params[key]
+        if kinds == {"rel"}:
+            r = float(spec["rel"])
+            if not 0 <= r < 1:
+                raise EgrctlError(f"{where}: [tolerances] {key}.rel must be in [0, 1), got {r:g}")
+            lo, hi = sorted((nom * (1 - r), nom * (1 + r)))
+        elif kinds == {"abs"}:
+            a = float(spec["abs"])
+            if a < 0:
+                raise EgrctlError(f"{where}: [tolerances] {key}.abs must be >= 0, got {a:g}")
+            lo, hi = nom - a, nom + a
+        elif kinds == {"min", "max"}:
+            lo, hi = float(spec["min"]), float(spec["max"])
+            if lo > hi:
+                raise EgrctlError(f"{where}: [tolerances] {key}: min {lo:g} is above max {hi:g}")
+        else:
+            raise EgrctlError(
+                f"{where}: [tolerances] {key} must have exactly one of: rel, abs, or min and max (got {', '.join(sorted(kinds))})"
+            )
+        low_bad = lo <= f.lo if f.lo_open else lo < f.lo
+        if low_bad or hi > f.hi:
+            raise EgrctlError(f"{where}: [tolerances] {key} range {lo:g}..{hi:g} leaves the valid range {f.range_text()}")
+        out[key] = (lo, hi)
+    return out
+
+
+def draw_variants(nominal: Valve, tol: dict[str, tuple[float, float]], n: int, seed: int) -> list[dict[str, float]]:
+    rng = np.random.default_rng(seed)
+    keys = sorted(tol)
+    out = []
+    for _ in range(n):
+        p = {k: float(rng.uniform(*tol[k])) for k in keys}
+        if "Ts_Nm" in p or "Tc_Nm" in p:  # keep Ts >= Tc
+            ts = p.get("Ts_Nm", nominal.params["Ts_Nm"])
+            p["Tc_Nm"] = min(p.get("Tc_Nm", nominal.params["Tc_Nm"]), ts)
+        out.append(p)
+    return out
+
+
+def nominal_firmware_options(nominal: Valve) -> dict[str, float]:
+    """What the firmware knows of the hardware in mode (a): the nominal valve's values."""
+    p = nominal.params
+    wc = 2 * math.pi * CURRENT_LOOP_BANDWIDTH_HZ
+    return {
+        "current_loop.kp_V_per_A": p["L_H"] * wc,
+        "current_loop.ki_V_per_As": p["R_ohm"] * wc,
+        "precision.L_H": p["L_H"],
+        "precision.lag_s": precision_lag_s(p["pos_lag_s"], 0.5e-3),
+    }
+
+
+def identify_variant(variant: Valve, seed: int) -> Calibration:
+    """Mode (b): the SIL bench identification run (egrctl.identify) on the variant itself."""
+    from .identify import analyse, run_bench
+
+    return analyse(run_bench(variant, seed=seed), source=variant.name)["calibration"]
+
+
+def _compact(res: dict[str, Any]) -> dict[str, Any]:
+    holds = res["holds"]
+    return {
+        "pass": res["pass"],
+        "abs_error_pct": [abs(h["steady_error_pct"]) for h in holds],
+        "pp_pct": [h["pp_pct"] for h in holds],
+        "settling_s": [h["settling_time_s"] for h in holds],
+        "settle_ratio": [None if h["settling_time_s"] is None else h["settling_time_s"] / h["settle_limit_s"] for h in holds],
+        "overshoot_pct": [h["overshoot_pct"] for h in holds],
+        "failed_holds": [f"{h['from_pct']:g}->{h['to_pct']:g}" for h in holds if not h["pass"]],
+    }
+
+
+def run_variant(
+    index: int,
+    nominal: Valve,
+    params: dict[str, float],
+    controllers: tuple[str, ...],
+    mode: str,
+    calibration: Calibration | None,
+    options: dict[str, float] | None = None,
+) -> dict[str, Any]:
+    """One variant, all controllers. Top-level so process pools and Dask can pickle it."""
+    variant = nominal.with_params(**params)
+    variant.name = f"{nominal.name}-variant-{index}"
+    bounds = staircase_bounds(variant)
+    ident = "nominal"
+    if mode == "a":
+        cal = calibration if calibration is not None else from_valve(nominal)
+    else:
+        try:
+            cal = identify_variant(variant, index)
+            ident = "identified"
+        except EgrctlError as e:  # e.g. no breakaway below the current limit: ship the nominal one
+            cal = from_valve(nominal)
+            ident = f"identification failed ({e}); nominal calibration used"
+    opts = nominal_firmware_options(nominal)  # R, L and the sensor lag are not identified
+    opts.update(options or {})
+    out = {"index": index, "params": params, "calibration": ident, "controllers": {}}
+    for c in controllers:
+        res = run_staircase(variant, c, calibration=cal, options=opts, seed=index, bounds=bounds)
+        out["controllers"][c] = _compact(res)
+    return out
+
+
+def _pcts(values: list[float]) -> dict[str, float | None]:
+    if not values:
+        return {"p50": None, "p95": None, "p99": None, "max": None}
+    a = np.asarray(values, dtype=float)
+    return {
+        "p50": float(np.percentile(a, 50)),
+        "p95": float(np.percentile(a, 95)),
+        "p99": float(np.percentile(a, 99)),
+        "max": float(np.max(a)),
+    }
+
+
+def summarize(results: list[dict[str, Any]], controllers: tuple[str, ...]) -> dict[str, Any]:
+    summary: dict[str, Any] = {}
+    for c in controllers:
+        rs = [r["controllers"][c] for r in results]
+        n = len(rs)
+        errs = [max(r["abs_error_pct"]) for r in rs]
+        settle = [s for r in rs for s in r["settling_s"] if s is not None]
+        ratio = [x if x is not None else math.inf for r in rs for x in r["settle_ratio"]]
+        holds = sum(len(r["pp_pct"]) for r in rs)
+        hunting_holds = sum(1 for r in rs for pp in r["pp_pct"] if pp > TARGET_PP_PCT)
+        hunting_variants = sum(1 for r in rs if any(pp > TARGET_PP_PCT for pp in r["pp_pct"]))
+        summary[c] = {
+            "n": n,
+            "pass_rate": sum(r["pass"] for r in rs) / n if n else None,
+            "worst_abs_error_pct": _pcts(errs),
+            "settling_time_s": _pcts(settle),
+            "settling_over_limit": _pcts([x for x in ratio if math.isfinite(x)]),
+            "unsettled_hold_rate": (sum(1 for x in ratio if not math.isfinite(x)) / holds) if holds else None,
+            "hunting_rate": hunting_variants / n if n else None,
+            "hunting_hold_rate": hunting_holds / holds if holds else None,
+        }
+    return summary
+
+
+def _iter_pool(jobs: int, tasks: list[tuple[Any, ...]]) -> Iterator[dict[str, Any]]:
+    if jobs == 1:
+        for t in tasks:
+            yield run_variant(*t)
+        return
+    with ProcessPoolExecutor(max_workers=jobs) as ex:
+        futs = [ex.submit(run_variant, *t) for t in tasks]
+        try:
+            for f in as_completed(futs):
+                yield f.result()
+        except BaseException:
+            for f in futs:
+                f.cancel()
+            raise
+
+
+def _iter_dask(address: str, tasks: list[tuple[Any, ...]]) -> Iterator[dict[str, Any]]:
+    try:
+        from distributed import Client
+        from distributed import as_completed as dask_completed
+    except ImportError:
+        raise EgrctlError("--scheduler needs dask.distributed (pip install 'dask[distributed]')") from None
+    try:
+        client = Client(address, timeout=10)
+    except (OSError, TimeoutError) as e:
+        raise EgrctlError(f"cannot connect to the Dask scheduler at {address}: {e}") from None
+    try:
+        futs = [client.submit(run_variant, *t, pure=False) for t in tasks]
+        for f in dask_completed(futs):
+            yield f.result()
+    finally:
+        client.close()
+
+
+def run_sweep(
+    nominal: Valve,
+    tolerances: dict[str, tuple[float, float]],
+    controllers: tuple[str, ...],
+    n: int,
+    seed: int,
+    *,
+    mode: str = "a",
+    jobs: int = 1,
+    scheduler: str | None = None,
+    progress: bool = True,
+    options: dict[str, float] | None = None,
+) -> dict[str, Any]:
+    for c in controllers:
+        if c not in POSITION_CONTROLLERS or c not in CONTROLLERS:
+            raise EgrctlError(f"unknown controller '{c}' for the sweep (valid: {', '.join(POSITION_CONTROLLERS)})")
+    if mode not in MODES:
+        raise EgrctlError(f"calibration mode must be a or b, got {mode!r}")
+    if n < 1:
+        raise EgrctlError(f"--n must be at least 1, got {n}")
+    if jobs < 1:
+        raise EgrctlError(f"--jobs must be at least 1, got {jobs}")
+    variants = draw_variants(nominal, tolerances, n, seed)
+    for p in variants:  # fail early, in this process, on an invalid draw
+        nominal.with_params(**p)
+    cal = from_valve(nominal) if mode == "a" else None
+    tasks = [(i, nominal, p, controllers, mode, cal, options) for i, p in enumerate(variants)]
+    it = _iter_dask(scheduler, tasks) if scheduler else _iter_pool(jobs, tasks)
+    results: list[dict[str, Any]] = []
+    if progress:
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+        with Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(), transient=False) as bar:
+            task = bar.add_task("variants", total=n)
+            for r in it:
+                results.append(r)
+                bar.advance(task)
+    else:
+        results = list(it)
+    results.sort(key=lambda r: r["index"])
+    return {
+        "n": n,
+        "seed": seed,
+        "calibration_mode": mode,
+        "valve": nominal.name,
+        "tolerances": {k: list(v) for k, v in tolerances.items()},
+        "controllers": list(controllers),
+        "summary": summarize(results, controllers),
+        "identification_failed": sum(1 for r in results if r["calibration"].startswith("identification failed")),
+        "variants": results,
+    }
+
+
+def plot_sweep(res: dict[str, Any], out: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    paths = []
+    ctrls = res["controllers"]
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
+    for c in ctrls:
+        rs = [v["controllers"][c] for v in res["variants"]]
+        err = [max(r["abs_error_pct"]) for r in rs]
+        ratio = [x if x is not None else 3.0 for r in rs for x in r["settle_ratio"]]
+        pp = [max(r["pp_pct"]) for r in rs]
+        axes[0].hist(np.clip(err, 0, 5), bins=40, histtype="step", label=c)
+        axes[1].hist(np.clip(ratio, 0, 3), bins=40, histtype="step", label=c)
+        axes[2].hist(np.clip(pp, 0, 10), bins=40, histtype="step", label=c)
+    axes[0].axvline(0.25, color="k", ls="--")
+    axes[0].set_xlabel("worst |steady error| per variant, % (clipped at 5)")
+    axes[1].axvline(1.0, color="k", ls="--")
+    axes[1].set_xlabel("settling time / target, per hold (unsettled = 3)")
+    axes[2].axvline(TARGET_PP_PCT, color="k", ls="--")
+    axes[2].set_xlabel("worst pp over the last 0.3 s per variant, % (clipped at 10)")
+    for ax in axes:
+        ax.set_ylabel("count")
+        ax.legend()
+    fig.suptitle(f"tolerance sweep: {res['n']} variants, seed {res['seed']}, calibration mode {res['calibration_mode']}")
+    fig.tight_layout()
+    p = out / "distributions.png"
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    paths.append(p)
+    return paths

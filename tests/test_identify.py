@@ -1,0 +1,235 @@
+"""Issue 4: identification on the SIL bench and from logs; accuracy, CLI and bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from egrctl.calibration import load_calibration
+from egrctl.errors import EgrctlError
+from egrctl.identify import analyse, run_bench, true_values
+from egrctl.logs import parse_channel_map, read_log, write_log
+from egrctl.sil import simulate
+from egrctl.valve import load_valve
+
+ROOT = Path(__file__).resolve().parents[1]
+VALVES = ["default", "high_friction", "low_friction"]
+
+
+def _valve(name: str):
+    return load_valve(ROOT / "valves" / f"{name}.toml")
+
+
+_CACHE: dict[str, tuple] = {}
+
+
+def _identified(name: str):
+    if name not in _CACHE:
+        v = _valve(name)
+        log = run_bench(v)
+        _CACHE[name] = (v, log, analyse(log, source=name))
+    return _CACHE[name]
+
+
+def _rel(a: float, b: float) -> float:
+    return abs(a - b) / abs(b)
+
+
+@pytest.mark.parametrize("name", VALVES)
+def test_identified_values_within_5_percent(name: str) -> None:
+    v, _, an = _identified(name)
+    assert v.params["current_noise_A"] > 0 and v.params["pos_adc_bits"] == 10  # noise and quantisation on
+    r, tv = an["result"], true_values(v)
+    assert _rel(r["stribeck_velocity_rpm"], tv["stribeck_velocity_rpm"]) < 0.05
+    assert _rel(r["coulomb_friction_A"], tv["coulomb_friction_A"]) < 0.05
+    assert _rel(r["viscous_gain_A_per_rpm"], tv["viscous_gain_A_per_rpm"]) < 0.05
+    for d in ("opening", "closing"):
+        assert _rel(r["static_friction_A"][d], tv["static_friction_A"][d]) < 0.05
+    for d in ("opening_A", "closing_A"):
+        err = np.abs(np.array(r["spring_map"][d]) - np.array(tv["spring_map"][d]))
+        assert err.max() <= 0.2, (d, err)
+
+
+def test_valve_files_differ_by_30_percent() -> None:
+    d = _valve("default").params
+    for name, f_s, s_s in (("high_friction", 1.3, 0.7), ("low_friction", 0.7, 1.3)):
+        p = _valve(name).params
+        for k in ("Ts_Nm", "Tc_Nm", "B_Nm_s_per_rad"):
+            assert p[k] == pytest.approx(d[k] * f_s, rel=1e-4)
+        for k in ("spring_stiffness_N_per_mm", "spring_preload_mm", "spring_coulomb_Nm"):
+            assert p[k] == pytest.approx(d[k] * s_s, rel=1e-4)
+
+
+@pytest.mark.parametrize("name", ["default", "low_friction"])
+def test_fig10_claims_with_identified_tables(name: str) -> None:
+    v, _, an = _identified(name)
+    m = simulate(v, "proposed", 80.0, 5.0, calibration=an["calibration"])["metrics"]
+    assert not m["hunting"]
+    assert m["pp_last_1s_pct"] <= 0.2
+    assert abs(m["steady_error_pct"]) <= 0.05 * 80.0
+
+
+def test_high_friction_identified_tables_behave_like_true_ones() -> None:
+    # Ts/Kp exceeds the band on this valve: the proposed controller hunts even with the true
+    # spring model. The identified tables must not change that verdict.
+    v, _, an = _identified("high_friction")
+    ident = simulate(v, "proposed", 80.0, 5.0, calibration=an["calibration"])["metrics"]
+    true = simulate(v, "proposed", 80.0, 5.0)["metrics"]
+    assert ident["hunting"] == true["hunting"]
+
+
+def test_bench_log_segments_and_safety() -> None:
+    v, log, _ = _identified("default")
+    phases = set((log["phase"].astype(int) // 10000).tolist())
+    assert {1, 2, 3, 4, 5} <= phases
+    assert np.max(np.abs(log["current_A"])) <= v.params["i_max_A"] + 1.0
+    assert 0.5 < np.min(log["position_true_pct"][log["time_s"] > 1.0])  # never back on the closed stop
+    assert np.max(log["position_true_pct"]) < 99.9  # never on the open stop
+    assert log["time_s"][-1] < 120.0
+
+
+def test_bench_aborts_when_the_valve_does_not_move() -> None:
+    v = _valve("default").with_params(Ts_Nm=5.0)  # 26 A-eq static friction: over the 20 A limit
+    with pytest.raises(EgrctlError, match="did not move"):
+        run_bench(v)
+
+
+def test_log_roundtrip_csv_and_mdf(tmp_path: Path) -> None:
+    _, log, an = _identified("default")
+    for suffix in (".csv", ".mf4"):
+        p = write_log(tmp_path / f"bench{suffix}", log)
+        back = read_log(p, i_max_A=20.0)
+        an2 = analyse(back, source=str(p))
+        for k in ("stribeck_velocity_rpm", "coulomb_friction_A", "viscous_gain_A_per_rpm"):
+            assert an2["result"][k] == pytest.approx(an["result"][k], rel=1e-3)
+
+
+def test_channel_map_parsing(tmp_path: Path) -> None:
+    f = tmp_path / "map.toml"
+    f.write_text('[channels]\ncurrent_A = "I_Motor"\ntime_s = "t"\n')
+    assert parse_channel_map([str(f), "position_pct=Pos_Act,speed_rpm=n_Mot"]) == {
+        "current_A": "I_Motor",
+        "time_s": "t",
+        "position_pct": "Pos_Act",
+        "speed_rpm": "n_Mot",
+    }
+    with pytest.raises(EgrctlError, match="unknown channel"):
+        parse_channel_map(["curent=I"])
+
+
+# ---------------------------------------------------------------- CLI
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "egrctl.cli", *args], capture_output=True, text=True, cwd=ROOT)
+
+
+def test_cli_identify_valve_and_log(tmp_path: Path) -> None:
+    js = tmp_path / "id.json"
+    r = _cli("identify", "--valve", str(ROOT / "valves" / "default.toml"), "--json", str(js), "--log-out", str(tmp_path / "bench.csv"))
+    assert r.returncode == 0, r.stderr
+    res = json.loads(js.read_text())
+    for k in ("stribeck_velocity_rpm", "coulomb_friction_A", "static_friction_A", "viscous_gain_A_per_rpm", "spring_map"):
+        assert k in res
+    assert set(res["static_friction_A"]) == {"opening", "closing"}
+    for fig in ("fig2_spring.png", "fig3_friction.png", "fig4_breakaway.png"):
+        assert (tmp_path / "id_plots" / fig).stat().st_size > 1000
+    cal = load_calibration(tmp_path / "id_calibration.toml")
+    m = simulate(_valve("default"), "proposed", 80, 5.0, calibration=cal)["metrics"]
+    assert not m["hunting"]
+    # the recorded log with CANape-style names, through --channel-map
+    raw = (tmp_path / "bench.csv").read_text().splitlines()
+    raw[0] = raw[0].replace("current_A", "I_Mot").replace("time_s", "Zeit")
+    (tmp_path / "canape.csv").write_text("\n".join(raw) + "\n")
+    js2 = tmp_path / "log.json"
+    r = _cli("identify", "--log", str(tmp_path / "canape.csv"), "--channel-map", "current_A=I_Mot,time_s=Zeit", "--json", str(js2), "--no-plots")
+    assert r.returncode == 0, r.stderr
+    res2 = json.loads(js2.read_text())
+    assert res2["stribeck_velocity_rpm"] == pytest.approx(res["stribeck_velocity_rpm"], rel=1e-3)
+    assert (tmp_path / "log_calibration.toml").is_file()
+
+
+@pytest.fixture(scope="module")
+def short_csv(tmp_path_factory: pytest.TempPathFactory) -> tuple[list[str], np.ndarray]:
+    _, log, _ = _identified("default")
+    names = ["time_s", "current_A", "position_pct", "duty", "vbat_V", "speed_rpm", "phase"]
+    data = np.column_stack([log[n][:4000] for n in names])  # 2 s is plenty for the validation
+    return names, data
+
+
+def _write(path: Path, names: list[str], data: np.ndarray) -> Path:
+    np.savetxt(path, data, delimiter=",", header=",".join(names), comments="", fmt="%.9g")
+    return path
+
+
+def _bad(tmp_path: Path, names: list[str], data: np.ndarray, expect: str) -> None:
+    log = _write(tmp_path / "bad.csv", names, data)
+    cal = tmp_path / "cal.toml"
+    js = tmp_path / "out.json"
+    r = _cli("identify", "--log", str(log), "--json", str(js), "--calibration-out", str(cal), "--no-plots")
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1, r.stderr
+    assert expect in lines[0], lines[0]
+    assert "Traceback" not in r.stderr
+    assert not cal.exists() and not js.exists()
+    assert not list(tmp_path.glob("*.tmp*"))
+
+
+def test_bad_log_missing_channel(tmp_path: Path, short_csv) -> None:
+    names, data = short_csv
+    _bad(tmp_path, [n for n in names if n != "current_A"], np.delete(data, 1, axis=1), "missing channel 'current_A'")
+
+
+def test_bad_log_non_monotonic_time(tmp_path: Path, short_csv) -> None:
+    names, data = short_csv
+    d = data.copy()
+    d[1000, 0] = d[998, 0]
+    _bad(tmp_path, names, d, "time_s is not strictly increasing")
+
+
+def test_bad_log_nan(tmp_path: Path, short_csv) -> None:
+    names, data = short_csv
+    d = data.copy()
+    d[1500, 2] = np.nan
+    _bad(tmp_path, names, d, "'position_pct' has NaN")
+
+
+def test_bad_log_too_short(tmp_path: Path, short_csv) -> None:
+    names, data = short_csv
+    _bad(tmp_path, names, data[:50], "too short")
+    # long enough to read, but it holds only the start of the sweep
+    _bad(tmp_path, names, data, "too short or incomplete")
+
+
+def test_bad_log_current_in_mA(tmp_path: Path, short_csv) -> None:
+    names, data = short_csv
+    d = data.copy()
+    d[:, 1] *= 1000.0
+    _bad(tmp_path, names, d, "wrong unit (mA?)")
+
+
+def test_mdf_multirate_groups_and_channel_map(tmp_path: Path) -> None:
+    """A CANape-style MDF4: other names, position in a slower group, time as the master channel."""
+    from asammdf import MDF, Signal
+
+    _, log, an = _identified("default")
+    t = log["time_s"]
+    mdf = MDF(version="4.10")
+    fast = [Signal(log[k], t, name=n) for k, n in (("current_A", "I_Mot"), ("duty", "PWM"), ("vbat_V", "UBatt"), ("speed_rpm", "n_Mot"), ("phase", "IdStep"))]
+    mdf.append(fast)
+    mdf.append([Signal(log["position_pct"][::2], t[::2], name="Pos_Act")])  # 1 kHz group
+    p = tmp_path / "canape.mf4"
+    mdf.save(str(p), overwrite=True)
+    mdf.close()
+    cmap = parse_channel_map(["current_A=I_Mot,duty=PWM,vbat_V=UBatt,speed_rpm=n_Mot,phase=IdStep,position_pct=Pos_Act"])
+    back = read_log(p, cmap, i_max_A=20.0)
+    assert back["position_pct"].size == back["current_A"].size == t.size
+    r = analyse(back, source=str(p))["result"]
+    for k in ("stribeck_velocity_rpm", "coulomb_friction_A", "viscous_gain_A_per_rpm"):
+        assert r[k] == pytest.approx(an["result"][k], rel=0.02)

@@ -1,0 +1,111 @@
+"""Issue 5: the precision controller on the default valve, and the time-optimal bound."""
+
+import subprocess
+import sys
+
+import pytest
+
+from egrctl import EgrctlError
+from egrctl.bound import move_bound
+from egrctl.metrics import (
+    TARGET_BAND_PCT,
+    TARGET_ERROR_PCT,
+    TARGET_OVERSHOOT_PCT,
+    TARGET_PP_PCT,
+)
+from egrctl.scenario import STAIRCASE, run_staircase, staircase_bounds
+from egrctl.tuning import CONTROLLERS, firmware_config, new_controller
+from egrctl.valve import default_valve
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "egrctl.cli", *args], capture_output=True, text=True)
+
+
+@pytest.fixture(scope="module")
+def valve():
+    return default_valve()
+
+
+@pytest.fixture(scope="module")
+def bounds(valve):
+    return staircase_bounds(valve)
+
+
+@pytest.fixture(scope="module")
+def results(valve, bounds):
+    return {c: run_staircase(valve, c, bounds=bounds) for c in ("precision", "proposed", "conventional")}
+
+
+def test_precision_meets_every_staircase_target(results):
+    res = results["precision"]
+    assert [h["to_pct"] for h in res["holds"]] == list(STAIRCASE[1:])
+    for h in res["holds"]:
+        where = f"{h['from_pct']:g}->{h['to_pct']:g}"
+        assert h["pp_pct"] <= TARGET_PP_PCT, where
+        assert abs(h["steady_error_pct"]) <= TARGET_ERROR_PCT, where
+        assert h["settling_time_s"] is not None and h["settling_time_s"] <= h["settle_limit_s"], where
+        assert h["settling_band_pct"] == TARGET_BAND_PCT
+        assert h["overshoot_pct"] <= TARGET_OVERSHOOT_PCT, where
+        if abs(h["to_pct"] - h["from_pct"]) <= 10:
+            assert h["settle_limit_s"] == pytest.approx(0.1)
+        else:
+            assert h["settle_limit_s"] == pytest.approx(1.3 * h["bound_s"])
+    assert res["pass"]
+
+
+def test_paper_controllers_do_not_meet_the_targets(results):
+    # the reason for the precision controller: the paper's controllers leave error or hunt
+    assert not results["proposed"]["pass"]
+    assert not results["conventional"]["pass"]
+
+
+def test_bound_never_above_any_measured_time(valve, results):
+    levels = STAIRCASE
+    for k, (a, b) in enumerate(zip(levels, levels[1:], strict=False)):
+        bound = move_bound(valve, a, b)["bound_s"]
+        assert bound > 0
+        for c, res in results.items():
+            st = res["holds"][k]["settling_time_s"]
+            if st is not None and res["holds"][k]["pp_pct"] <= TARGET_PP_PCT:
+                assert bound <= st, f"{c} {a:g}->{b:g}: bound {bound} > measured {st}"
+
+
+def test_bound_is_monotonic_and_symmetric_input_checks(valve):
+    t1 = move_bound(valve, 30, 40)["bound_s"]
+    t2 = move_bound(valve, 30, 80)["bound_s"]
+    assert 0 < t1 < t2 < 0.2
+    assert move_bound(valve, 50, 50)["bound_s"] == 0.0
+    r = move_bound(valve, 80, 20)
+    assert min(r["stop_positions_pct"]) <= 20 + 0.1 and max(r["stop_positions_pct"]) >= 20 - 0.1
+    with pytest.raises(EgrctlError, match="--to"):
+        move_bound(valve, 10, 120)
+
+
+def test_precision_is_a_firmware_mode_with_calibration(valve):
+    assert "precision" in CONTROLLERS
+    cfg = firmware_config(valve, "precision")
+    assert cfg.precision.brk_open_A == pytest.approx(10.4 + 0.06 / 0.19 * 0.8, abs=0.3)
+    assert cfg.precision.ff_open.n == 11
+    assert cfg.precision.lag_s == pytest.approx(1.25e-3)
+    new_controller(cfg)
+    with pytest.raises(EgrctlError, match="precision-controller settings"):
+        new_controller(firmware_config(valve, "precision", overrides={"precision.hold_band_pct": 5.0}))
+
+
+def test_bound_cli(tmp_path):
+    r = run_cli("bound", "--from", "30", "--to", "80", "--json", str(tmp_path / "b.json"))
+    assert r.returncode == 0, r.stderr
+    assert "ms" in r.stdout
+    assert (tmp_path / "b.json").exists()
+    r = run_cli("bound", "--from", "30", "--to", "180")
+    assert r.returncode == 2
+    assert len(r.stderr.strip().splitlines()) == 1 and "--to" in r.stderr
+    r = run_cli("bound", "--help")
+    assert "bang-bang" in r.stdout and "bisection" in r.stdout
+
+
+def test_staircase_cli():
+    r = run_cli("staircase", "--controllers", "precision")
+    assert r.returncode == 0, r.stderr
+    assert "PASS" in r.stdout

@@ -1,0 +1,146 @@
+"""Issue 5: the tolerance sweep (process pool, Dask), its summary and its input checks."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from egrctl import EgrctlError
+from egrctl.sweep import draw_variants, load_tolerances, run_sweep
+from egrctl.valve import default_valve
+
+ROOT = Path(__file__).resolve().parents[1]
+TOL = ROOT / "valves" / "tolerances.toml"
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "egrctl.cli", *args], capture_output=True, text=True)
+
+
+@pytest.fixture(scope="module")
+def mini(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sweep")
+    r = run_cli("sweep", "--tolerances", str(TOL), "--controllers", "conventional,proposed,precision",
+                "--n", "12", "--seed", "5", "--out", str(out), "--jobs", "2")
+    assert r.returncode == 0, r.stderr
+    return out, json.loads((out / "summary.json").read_text()), r
+
+
+def test_shipped_tolerances_cover_the_issue_ranges():
+    nom = default_valve()
+    tol = load_tolerances(TOL, nom)
+    assert tol["J_kgm2"] == pytest.approx((1e-4, 3e-4))
+    assert tol["Ts_Nm"] == pytest.approx((0.7 * 1.976, 1.3 * 1.976))
+    assert tol["spring_coulomb_Nm"] == pytest.approx((0.03, 0.09))
+    assert tol["vbat_V"] == pytest.approx((9, 16))
+    assert tol["pos_lag_s"] == pytest.approx((0.5e-3, 2e-3))
+    assert tol["current_offset_A"] == pytest.approx((-0.1, 0.1))
+    for k in ("Tc_Nm", "ws_rpm", "B_Nm_s_per_rad", "spring_stiffness_N_per_mm", "spring_preload_mm",
+              "kt_Nm_per_A", "R_ohm", "L_H"):
+        assert k in tol
+    a = draw_variants(nom, tol, 5, 3)
+    assert a == draw_variants(nom, tol, 5, 3)
+    assert all(p["Tc_Nm"] <= p["Ts_Nm"] for p in a)
+
+
+def test_mini_sweep_pass_rates(mini):
+    out, s, r = mini
+    summ = s["summary"]
+    assert set(summ) == {"conventional", "proposed", "precision"}
+    for c in summ.values():
+        assert c["n"] == 12
+        for k in ("pass_rate", "hunting_rate", "worst_abs_error_pct", "settling_time_s"):
+            assert k in c
+        assert set(c["worst_abs_error_pct"]) == {"p50", "p95", "p99", "max"}
+    # the paper's controllers hunt or stay off target on every variant
+    assert summ["conventional"]["pass_rate"] == 0.0
+    assert summ["proposed"]["pass_rate"] == 0.0
+    assert summ["proposed"]["hunting_rate"] >= 0.9
+    # precision: far smaller errors and hunting (its pass rate is reported, see the issue notes)
+    assert summ["precision"]["pass_rate"] >= summ["proposed"]["pass_rate"]
+    assert summ["precision"]["hunting_rate"] <= 0.5
+    assert summ["precision"]["worst_abs_error_pct"]["p50"] < 0.5 * summ["proposed"]["worst_abs_error_pct"]["p50"]
+    assert (out / "distributions.png").stat().st_size > 1000
+    assert (out / "variants.json").exists()
+    assert "12/12" in r.stderr + r.stdout  # the rich progress bar
+
+
+def test_sweep_is_deterministic_and_pool_matches_serial():
+    nom = default_valve()
+    tol = load_tolerances(TOL, nom)
+    a = run_sweep(nom, tol, ("precision",), 3, 11, jobs=1, progress=False)
+    b = run_sweep(nom, tol, ("precision",), 3, 11, jobs=2, progress=False)
+    assert a["summary"] == b["summary"]
+
+
+def test_mode_b_identifies_each_variant():
+    nom = default_valve()
+    tol = load_tolerances(TOL, nom)
+    b = run_sweep(nom, tol, ("precision",), 4, 7, mode="b", jobs=2, progress=False)
+    assert b["calibration_mode"] == "b"
+    assert b["summary"]["precision"]["n"] == 4
+    assert b["summary"]["precision"]["hunting_rate"] <= 0.5
+    with pytest.raises(EgrctlError, match="mode must be a or b"):
+        run_sweep(nom, tol, ("precision",), 1, 0, mode="c", progress=False)
+
+
+def test_sweep_on_a_local_dask_cluster():
+    distributed = pytest.importorskip("distributed")
+    nom = default_valve()
+    tol = load_tolerances(TOL, nom)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cl:
+        d = run_sweep(nom, tol, ("proposed", "precision"), 4, 2, scheduler=cl.scheduler_address, progress=False)
+    p = run_sweep(nom, tol, ("proposed", "precision"), 4, 2, jobs=1, progress=False)
+    assert d["summary"] == p["summary"]
+
+
+@pytest.mark.parametrize(
+    "text, msg",
+    [
+        ("not toml [", "not valid TOML"),
+        ("name = 'x'\n", "needs a non-empty [tolerances]"),
+        ("[tolerances]\nfoo = { rel = 0.1 }\n", "foo: not a valve parameter"),
+        ("[tolerances]\nJ_kgm2 = 3\n", "must be a table"),
+        ("[tolerances]\nJ_kgm2 = { rel = 1.5 }\n", "rel must be in [0, 1)"),
+        ("[tolerances]\nJ_kgm2 = { rel = 0.1, abs = 1 }\n", "exactly one of"),
+        ("[tolerances]\nJ_kgm2 = { min = 3e-4, max = 1e-4 }\n", "is above max"),
+        ("[tolerances]\nvbat_V = { min = 1, max = 100 }\n", "leaves the valid range"),
+        ("[tolerances]\nJ_kgm2 = { rel = 'a' }\n", "must be a finite number"),
+        ("[tolerances]\npos_adc_bits = { abs = 1 }\n", "whole-number"),
+    ],
+)
+def test_bad_tolerance_files(tmp_path, text, msg):
+    p = tmp_path / "t.toml"
+    p.write_text(text)
+    with pytest.raises(EgrctlError, match=msg.replace("[", r"\[").replace("(", r"\(").replace(")", r"\)")):
+        load_tolerances(p, default_valve())
+    r = run_cli("sweep", "--tolerances", str(p), "--n", "2", "--out", str(tmp_path / "o"))
+    assert r.returncode == 2
+    assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize(
+    "args, msg",
+    [
+        (["--n", "0"], "--n"),
+        (["--n", "x"], "--n"),
+        (["--n", "2", "--controllers", "foo"], "unknown controller"),
+        (["--n", "2", "--controllers", "precision,precision"], "twice"),
+        (["--n", "2", "--jobs", "0"], "--jobs"),
+        (["--n", "2", "--calibration-mode", "c"], "--calibration-mode"),
+        (["--n", "2", "--scheduler", "tcp://127.0.0.1:1"], "Dask scheduler"),
+    ],
+)
+def test_bad_sweep_options(tmp_path, args, msg):
+    r = run_cli("sweep", "--tolerances", str(TOL), "--out", str(tmp_path / "o"), "--quiet", *args)
+    assert r.returncode == 2, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert msg in r.stderr
+
+
+def test_missing_tolerance_file(tmp_path):
+    r = run_cli("sweep", "--tolerances", str(tmp_path / "nope.toml"), "--n", "2", "--out", str(tmp_path / "o"))
+    assert r.returncode == 2 and "not found" in r.stderr
