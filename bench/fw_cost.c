@@ -24,8 +24,8 @@ int main(int argc, char **argv)
      * egrctl builds them for a valve and controller (bench/fw_cost.py) */
     egr_plant_params_t p;
     egrfw_ctrl_cfg_t cfg;
-    if (argc != 3 || !unhex(argv[1], &p, sizeof p) || !unhex(argv[2], &cfg, sizeof cfg)) {
-        fprintf(stderr, "usage: fw_cost PARAMS_HEX CFG_HEX\n");
+    if (argc < 3 || !unhex(argv[1], &p, sizeof p) || !unhex(argv[2], &cfg, sizeof cfg)) {
+        fprintf(stderr, "usage: fw_cost PARAMS_HEX CFG_HEX [SECONDS]\n");
         return 2;
     }
     static egr_plant_model_t m;
@@ -34,14 +34,16 @@ int main(int argc, char **argv)
     if (egr_plant_model_init(&m, &p, 50e-6, 4) != 0) return 1;
     egr_plant_state_init(&m, &s, 0.0, 1);
     if (egrfw_ctrl_init(&c, &cfg) != 0) return 1;
-    enum { N = 20000 };
-    static double sp[N];
-    for (size_t k = 0; k < N; k++) sp[k] = 80.0;
-    egr_sil_input_t in = {N, sp, NULL, NULL, 1, N, 0, 1};
+    const size_t n = (size_t)(20000.0 * (argc > 3 ? atof(argv[3]) : 1.0));
+    double *sp = malloc(n * sizeof *sp); /* host harness: the firmware itself never allocates */
+    if (!sp) return 1;
+    for (size_t k = 0; k < n; k++) sp[k] = 80.0;
+    egr_sil_input_t in = {n, sp, NULL, NULL, 1, (uint32_t)n, 0, 1};
     egr_plant_record_t pr = {0};
     egr_sil_record_t fr = {0};
     egr_sil_run(&m, &s, &c, &in, &pr, &fr);
     printf("ticks %u position-task runs %u final position %.2f %%\n", (unsigned)c.tick, (unsigned)c.pos_task_count,
            egr_plant_position_pct(&m, s.theta));
+    free(sp);
     return 0;
 }

@@ -45,13 +45,23 @@ ELF="${OUT}/egrfw_target.elf"
     -Wl,--gc-sections -Wl,-T,"${HERE}/cm4.ld" -Wl,-Map,"${OUT}/egrfw_target.map" \
     "${OUT}/startup_cm4.o" "${OUT}/main_target.o" "${LIB_OBJS[@]}" -o "${ELF}"
 
+# End-of-line image: the product image plus the bench identification routines
+# (informational; the flash budget is for the product image).
+"${CC}" "${CFLAGS[@]}" -DEGRFW_TARGET_WITH_IDENT -c "${HERE}/main_target.c" -o "${OUT}/main_target_ident.o"
+ELF_ID="${OUT}/egrfw_target_ident.elf"
+"${CC}" "${ARCH[@]}" -Os -nostartfiles --specs=nano.specs --specs=nosys.specs \
+    -Wl,--gc-sections -Wl,-T,"${HERE}/cm4.ld" \
+    "${OUT}/startup_cm4.o" "${OUT}/main_target_ident.o" "${LIB_OBJS[@]}" -o "${ELF_ID}"
+
 # --- sizes -------------------------------------------------------------------
 echo "== arm-none-eabi-size ${ELF##*/}"
 "${SIZE}" "${ELF}"
 read -r text data bss < <("${SIZE}" "${ELF}" | awk 'NR==2 {print $1, $2, $3}')
 flash=$((text + data))
 ram=$((data + bss))
-echo "firmware flash=${flash} B ram=${ram} B"
+echo "firmware flash=${flash} B ram=${ram} B (product image: controllers, current loop, supervisor)"
+read -r itext idata ibss < <("${SIZE}" "${ELF_ID}" | awk 'NR==2 {print $1, $2, $3}')
+echo "firmware+ident flash=$((itext + idata)) B ram=$((idata + ibss)) B (end-of-line image with the identification routines)"
 
 echo "== library objects (before --gc-sections)"
 "${SIZE}" "${LIB_OBJS[@]}"
@@ -60,7 +70,7 @@ lib_ram=$("${SIZE}" "${LIB_OBJS[@]}" | awk 'NR>1 {s += $2 + $3} END {print s}')
 echo "library flash=${lib_flash} B ram=${lib_ram} B"
 
 # --- symbol checks -------------------------------------------------------------
-syms="$("${NM}" "${ELF}")"
+syms="$("${NM}" "${ELF}" "${ELF_ID}")"
 if grep -E ' __aeabi_d[a-z0-9_]*$' <<<"${syms}"; then
     fail "double-precision helper (__aeabi_d*) linked"
 fi

@@ -17,11 +17,22 @@ volatile uint8_t pwm_enable = 0u;
 volatile uint32_t tlm_flags = 0u;
 
 static egrfw_ctrl_t ctrl;
+#ifdef EGRFW_TARGET_WITH_IDENT
+/* End-of-line image: the bench identification routines run instead of the
+ * controller while host_ident is set. */
+volatile uint8_t host_ident = 0u;
+static egrfw_ident_t ident;
+#endif
 
 static int controller_setup(void)
 {
     egrfw_ctrl_cfg_t cfg;  /* only needed during init: on the stack */
     egrfw_ctrl_cfg_default(&cfg);
+#ifdef EGRFW_TARGET_WITH_IDENT
+    egrfw_ident_cfg_t icfg;
+    egrfw_ident_cfg_default(&icfg);
+    if (egrfw_ident_init(&ident, &icfg) != EGRFW_OK) return EGRFW_ERR_PARAM;
+#endif
     return egrfw_ctrl_init(&ctrl, &cfg);
 }
 
@@ -43,6 +54,15 @@ int main(void)
         (void)egrfw_ctrl_set_mode(&ctrl, host_mode);
         egrfw_ctrl_set_setpoint(&ctrl, host_setpoint_pct);
         egrfw_ctrl_set_current_ref(&ctrl, host_current_ref_A);
+#ifdef EGRFW_TARGET_WITH_IDENT
+        if (host_ident) {
+            if (host_ident == 1u) {
+                egrfw_ident_start(&ident);
+                host_ident = 2u;
+            }
+            egrfw_ident_step(&ident, &in, &out);
+        } else
+#endif
         egrfw_ctrl_step(&ctrl, &in, &out);
         pwm_duty = out.duty;
         pwm_enable = out.enable;

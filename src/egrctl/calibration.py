@@ -80,11 +80,18 @@ class Calibration:
 def stribeck_minimum_rpm(valve: Valve) -> tuple[float, float]:
     """The paper's Stribeck velocity: the speed of lowest steady friction, and that friction (A-eq)."""
     p = valve.params
-    w = np.linspace(0.05, 300.0, 60000) * math.pi / 30
     ws = p["ws_rpm"] * math.pi / 30
-    f = p["Tc_Nm"] + (p["Ts_Nm"] - p["Tc_Nm"]) * np.exp(-((w / ws) ** 2)) + p["B_Nm_s_per_rad"] * w
-    k = int(np.argmin(f))
-    return float(w[k] * 30 / math.pi), float(f[k] / p["kt_Nm_per_A"])
+
+    def friction(w: np.ndarray) -> np.ndarray:
+        return p["Tc_Nm"] + (p["Ts_Nm"] - p["Tc_Nm"]) * np.exp(-((w / ws) ** 2)) + p["B_Nm_s_per_rad"] * w
+
+    lo, hi = 0.05 * math.pi / 30, 300.0 * math.pi / 30
+    for _ in range(4):  # grid, then zoom on the minimum: ~1e-5 rpm resolution
+        w = np.linspace(lo, hi, 400)
+        k = int(np.argmin(friction(w)))
+        lo, hi = w[max(k - 1, 0)], w[min(k + 1, w.size - 1)]
+    w_min = 0.5 * (lo + hi)
+    return float(w_min * 30 / math.pi), float(friction(np.array([w_min]))[0] / p["kt_Nm_per_A"])
 
 
 def from_valve(valve: Valve, points: np.ndarray = TABLE_POINTS) -> Calibration:
