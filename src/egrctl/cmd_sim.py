@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import csv
 from pathlib import Path
 from typing import Any
 
@@ -53,51 +52,30 @@ def parse_steps(text: str) -> list[tuple[float, float]]:
     return steps
 
 
+# SIL arrays under the documented log channel names (egrctl.logs): measured
+# signals under the names identification reads, true values beside them.
 LOG_CHANNELS = {
-    # log name: (array key, unit)
-    "time_s": ("t", "s"),
-    "setpoint_pct": ("setpoint_pct", "%"),
-    "position_pct": ("position_meas_pct", "%"),
-    "position_true_pct": ("position_pct", "%"),
-    "current_A": ("current_meas_A", "A"),
-    "current_true_A": ("current_A", "A"),
-    "current_ref_A": ("current_ref_A", "A"),
-    "duty": ("duty", "1"),
-    "speed_rpm": ("speed_meas_rpm", "rpm"),
-    "speed_true_rpm": ("speed_rpm", "rpm"),
-    "stuck": ("stuck", "1"),
-    "flags": ("flags", "1"),
+    "time_s": "t",
+    "setpoint_pct": "setpoint_pct",
+    "position_pct": "position_meas_pct",
+    "position_true_pct": "position_pct",
+    "current_A": "current_meas_A",
+    "current_true_A": "current_A",
+    "current_ref_A": "current_ref_A",
+    "duty": "duty",
+    "speed_rpm": "speed_meas_rpm",
+    "speed_true_rpm": "speed_rpm",
+    "stuck": "stuck",
+    "flags": "flags",
 }
 
 
-def write_log(path: Path, arrays: dict[str, np.ndarray], vbat_V: float, every: int = 1) -> Path:
-    """CSV or ASAM MDF4 (by extension) with the documented channel names."""
-    chans = {name: np.asarray(arrays[key])[::every] for name, (key, _) in LOG_CHANNELS.items()}
-    chans["vbat_V"] = np.full(chans["time_s"].size, vbat_V)
-    units = {name: unit for name, (_, unit) in LOG_CHANNELS.items()} | {"vbat_V": "V"}
-    suffix = path.suffix.lower()
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        if suffix == ".csv":
-            with path.open("w", newline="") as fh:
-                w = csv.writer(fh)
-                w.writerow(chans.keys())
-                w.writerows(zip(*(c.tolist() for c in chans.values()), strict=True))
-        elif suffix in (".mf4", ".mdf"):
-            from asammdf import MDF, Signal
+def write_sil_log(path: Path, arrays: dict[str, np.ndarray], vbat_V: float, every: int = 1) -> Path:
+    from .logs import write_log
 
-            t = chans["time_s"]
-            sigs = [
-                Signal(np.asarray(v, dtype=float), t, name=k, unit=units[k]) for k, v in chans.items() if k != "time_s"
-            ]
-            mdf = MDF(version="4.10")
-            mdf.append(sigs, comment="egrctl SIL run")
-            mdf.save(path, overwrite=True)
-        else:
-            raise EgrctlError(f"log file must end in .csv or .mf4, got {path.name}")
-    except OSError as e:
-        raise EgrctlError(f"cannot write log {path}: {e.strerror}") from None
-    return path
+    log = {name: np.asarray(arrays[key])[::every] for name, key in LOG_CHANNELS.items()}
+    log["vbat_V"] = np.full(log["time_s"].size, vbat_V)
+    return write_log(path, log)
 
 
 def _load_cal(path: str | None) -> Any:
@@ -115,6 +93,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     valve = load_valve(args.valve)
     if args.log_every < 1:
         raise EgrctlError(f"--log-every must be >= 1, got {args.log_every}")
+    from .logs import LOG_SUFFIXES
+
+    if args.log and Path(args.log).suffix.lower() not in LOG_SUFFIXES:
+        raise EgrctlError(f"log file must end in .csv or .mf4, got {Path(args.log).name}")
     if args.steps and args.setpoint is not None:
         raise EgrctlError("give either --setpoint or --steps, not both")
     if args.steps:
@@ -141,7 +123,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if args.plot:
         plot_response(res["arrays"], Path(args.plot), f"{valve.name}: {args.controller}", m)
     if args.log:
-        write_log(Path(args.log), res["arrays"], valve.params["vbat_V"], every=args.log_every)
+        write_sil_log(Path(args.log), res["arrays"], valve.params["vbat_V"], every=args.log_every)
     st = "null" if m["settling_time_s"] is None else f"{m['settling_time_s']:.3f} s"
     print(
         f"{args.controller} {m['from_pct']:g} -> {m['setpoint_pct']:g} %: final {m['final_pct']:.2f} % "

@@ -30,6 +30,24 @@ import tomllib
 from .errors import EgrctlError
 
 REQUIRED = ("time_s", "current_A", "position_pct", "duty", "vbat_V")
+LOG_SUFFIXES = (".csv", ".mf4", ".mdf")
+# units of the documented channels and of the extra channels a SIL run logs
+UNITS = {
+    "time_s": "s",
+    "current_A": "A",
+    "position_pct": "%",
+    "duty": "",
+    "vbat_V": "V",
+    "speed_rpm": "rpm",
+    "phase": "",
+    "setpoint_pct": "%",
+    "position_true_pct": "%",
+    "current_true_A": "A",
+    "current_ref_A": "A",
+    "speed_true_rpm": "rpm",
+    "stuck": "",
+    "flags": "",
+}
 OPTIONAL = ("speed_rpm", "phase")
 CHANNELS = REQUIRED + OPTIONAL
 MIN_SAMPLES = 100
@@ -136,7 +154,9 @@ def _common_time_base(sigs: dict[str, tuple[np.ndarray, np.ndarray]], order: lis
     return out
 
 
-def read_log(path: str | Path, channel_map: dict[str, str] | None = None, i_max_A: float | None = None) -> dict[str, np.ndarray]:
+def read_log(
+    path: str | Path, channel_map: dict[str, str] | None = None, i_max_A: float | None = None
+) -> dict[str, np.ndarray]:
     """Read and validate a log; returns our channel names -> float arrays."""
     path = Path(path)
     cmap = dict(channel_map or {})
@@ -172,7 +192,9 @@ def validate_log(log: dict[str, np.ndarray], where: str, i_max_A: float | None =
     for c, a in log.items():
         bad = np.flatnonzero(~np.isfinite(a))
         if bad.size:
-            raise EgrctlError(f"{where}: channel {c!r} has NaN or infinite values ({bad.size} samples, first at sample {bad[0]})")
+            raise EgrctlError(
+                f"{where}: channel {c!r} has NaN or infinite values ({bad.size} samples, first at sample {bad[0]})"
+            )
     t = log["time_s"]
     if n < MIN_SAMPLES or (t[-1] - t[0]) < MIN_DURATION_S:
         dur = float(t[-1] - t[0]) if n else 0.0
@@ -184,7 +206,9 @@ def validate_log(log: dict[str, np.ndarray], where: str, i_max_A: float | None =
     bad = np.flatnonzero(dt <= 0)
     if bad.size:
         k = int(bad[0]) + 1
-        raise EgrctlError(f"{where}: time_s is not strictly increasing at sample {k} ({t[k - 1]:.6g} s -> {t[k]:.6g} s)")
+        raise EgrctlError(
+            f"{where}: time_s is not strictly increasing at sample {k} ({t[k - 1]:.6g} s -> {t[k]:.6g} s)"
+        )
     if i_max_A is not None and math.isfinite(i_max_A):
         peak = float(np.max(np.abs(log["current_A"])))
         if peak > 5.0 * i_max_A:
@@ -219,16 +243,12 @@ def write_log(path: str | Path, log: dict[str, np.ndarray]) -> Path:
             data = np.column_stack([np.asarray(log[c], dtype=float) for c in names])
             fmt = ["%.9g" if c == "time_s" else "%.7g" for c in names]
             np.savetxt(tmp, data, delimiter=",", header=",".join(names), comments="", fmt=fmt)
-        elif suffix in (".mf4", ".mdf"):
+        elif suffix in LOG_SUFFIXES:
             from asammdf import MDF, Signal
 
-            units = {"time_s": "s", "current_A": "A", "position_pct": "%", "duty": "", "vbat_V": "V", "speed_rpm": "rpm", "phase": ""}
             t = np.asarray(log["time_s"], dtype=float)
             mdf = MDF(version="4.10")
-            sigs = [
-                Signal(np.asarray(log[c]), t, name=c, unit=units.get(c, ""))
-                for c in names
-            ]
+            sigs = [Signal(np.asarray(log[c]), t, name=c, unit=UNITS.get(c, "")) for c in names]
             mdf.append(sigs, comment="egrctl bench log")
             mdf.save(str(tmp), overwrite=True)
             mdf.close()
