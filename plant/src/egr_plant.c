@@ -156,8 +156,9 @@ static void kin_exact(const egr_plant_model_t *m, egr_plant_state_t *s)
 static void rotate(double *sp, double *cp, double d)
 {
     double d2 = d * d;
-    double sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0));
-    double cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0));
+    /* multiplications only: a division by 6 or 12 is not folded without -ffast-math */
+    double sd = d * (1.0 - d2 * (1.0 / 6.0) * (1.0 - d2 * (1.0 / 20.0)));
+    double cd = 1.0 - d2 * 0.5 * (1.0 - d2 * (1.0 / 12.0) * (1.0 - d2 * (1.0 / 30.0)));
     double s = *sp, c = *cp;
     *sp = s * cd + c * sd;
     *cp = c * cd - s * sd;
