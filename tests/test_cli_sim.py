@@ -70,6 +70,17 @@ BAD = [
     (["simulate", "--setpoint", "50", "--set", "proposed.kp=3"], "unknown controller option"),
     (["simulate", "--setpoint", "50", "--log", "x.txt"], ".csv or .mf4"),
     (["simulate"], "--setpoint"),
+    (["simulate", "--setpoint", "50", "--set", "proposed.ff_open.n=300"], "[0, 255]"),
+    (["simulate", "--setpoint", "50", "--set", "adc_at_0pct=70000"], "[0, 65535]"),
+    (["simulate", "--controller", "precision", "--setpoint", "50", "--set", "proposed.kp_A_per_pct=4"],
+     "belongs to the proposed controller"),
+    (["simulate", "--setpoint", "50", "--set", "proposed.kp_A_per_pct=-4"], "proposed.kp_A_per_pct=-4"),
+    (["simulate", "--setpoint", "50", "--set", "pos_divider=0"], "pos_divider=0"),
+    (["simulate", "--steps", "0:10,5:30", "--duration", "1"], "after the end of the run"),
+    (["simulate", "--controller", "current", "--setpoint", "50"], "--current"),
+    (["simulate", "--setpoint", "50", "--current", "3"], "--current is only"),
+    ([], "choose a command"),
+    (["valve"], "choose valve show"),
     (["simulate", "--setpoint", "50", "--valve", "/nonexistent.toml"], "not found"),
 ]
 
@@ -94,3 +105,35 @@ def test_paper_command_writes_everything(tmp_path):
         assert (tmp_path / f).stat().st_size > 1000, f
     report = (tmp_path / "report.md").read_text()
     assert "| Fig. 10: proposed 0 -> 80 % | 83.4 %" in report
+
+
+def test_short_run_is_judged_on_its_second_half(tmp_path):
+    j = tmp_path / "m.json"
+    r = run("simulate", "--setpoint", "100", "--duration", "0.5", "--json", str(j))
+    assert r.returncode == 0, r.stderr
+    m = json.loads(j.read_text())
+    assert m["pp_window_s"] == pytest.approx(0.25, abs=1e-3)
+    assert not m["hunting"] and m["settling_time_s"] is not None
+
+
+def test_current_controller_from_cli():
+    r = run("simulate", "--controller", "current", "--current", "3", "--from", "50", "--duration", "0.3")
+    assert r.returncode == 0, r.stderr
+    assert "current 3 A from 50 %" in r.stdout
+
+
+@pytest.mark.parametrize("bad", ["plot", "log"])
+def test_failed_output_leaves_nothing_behind(tmp_path, bad):
+    j = tmp_path / "out" / "m.json"
+    (tmp_path / "blocker").write_text("a file where a folder is expected")
+    target = tmp_path / "blocker" / ("m.png" if bad == "plot" else "m.csv")
+    r = run("simulate", "--setpoint", "50", "--duration", "0.2", "--json", str(j), f"--{bad}", str(target))
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert not (tmp_path / "out").exists()  # the JSON folder was created for this run and removed again
+
+
+def test_paper_failure_leaves_no_partial_outputs(tmp_path):
+    (tmp_path / "report.md").mkdir()  # cannot be written as a file
+    r = run("paper", "--out", str(tmp_path))
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["report.md"]

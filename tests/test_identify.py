@@ -122,6 +122,58 @@ def test_channel_map_parsing(tmp_path: Path) -> None:
         parse_channel_map(["curent=I"])
 
 
+def test_channel_map_separators() -> None:
+    want = {"current_A": "I_Mot", "time_s": "Zeit", "duty": "PWM"}
+    for spec in ("current_A=I_Mot,time_s=Zeit,duty=PWM", "current_A=I_Mot time_s=Zeit  duty=PWM",
+                 "current_A=I_Mot, time_s=Zeit,\tduty=PWM", "current_A = I_Mot, time_s = Zeit duty=PWM"):
+        assert parse_channel_map([spec]) == want, spec
+    with pytest.raises(EgrctlError, match="not NAME=LOG_NAME"):
+        parse_channel_map(["current_A=I_Mot time_s"])
+    r = _cli("identify", "--help")
+    assert r.returncode == 0
+    text = " ".join(r.stdout.split())
+    assert "separated by commas and/or spaces" in text and "'current_A=I_Mot,time_s=Zeit'" in text
+
+
+def test_static_friction_by_position() -> None:
+    _, _, an = _identified("default")
+    sf = an["result"]["static_friction_A"]
+    for d in ("opening", "closing"):
+        bp = sf["by_position"][d]
+        assert len(bp["position_pct"]) == len(bp["friction_A"]) >= 5
+        assert np.all(np.diff(bp["position_pct"]) > 0)
+        assert np.mean(bp["friction_A"]) == pytest.approx(sf[d], rel=1e-12)  # the average is unchanged
+    json.dumps(an["result"])  # plain JSON types
+
+
+def test_logs_docstring_marks_identification_channels() -> None:
+    import egrctl.logs
+
+    rows = {ln.split("|")[1].strip(): ln for ln in egrctl.logs.__doc__.splitlines() if ln.startswith("| `")}
+    for ch in ("speed_rpm", "phase"):
+        assert "required for identification" in rows[f"`{ch}`"]
+
+
+def test_fig3_speed_axis_labels_do_not_overlap() -> None:
+    from egrctl.plots import plt
+    from egrctl.plots_identify import _log_speed_axis
+
+    for lo, hi in ((13.0, 340.0), (15.0, 60.0), (2.0, 2500.0)):
+        fig, ax = plt.subplots(figsize=(5.5, 4.5))
+        ax.plot([lo, hi], [1, 2])
+        ax.set_xlim(lo, hi)
+        _log_speed_axis(ax, lo, hi)
+        fig.canvas.draw()
+        r = fig.canvas.get_renderer()
+        labels = [t for t in ax.get_xticklabels(minor=False) + ax.get_xticklabels(minor=True) if t.get_visible() and t.get_text()]
+        assert 2 <= len(labels) <= 10
+        assert all(t.get_text().replace(".", "").isdigit() for t in labels), [t.get_text() for t in labels]  # plain, no 10^x
+        boxes = sorted((t.get_window_extent(r) for t in labels), key=lambda b: b.x0)
+        for a, b in zip(boxes, boxes[1:], strict=False):
+            assert a.x1 < b.x0, (lo, hi, [t.get_text() for t in labels])
+        plt.close(fig)
+
+
 # ---------------------------------------------------------------- CLI
 
 
@@ -136,7 +188,7 @@ def test_cli_identify_valve_and_log(tmp_path: Path) -> None:
     res = json.loads(js.read_text())
     for k in ("stribeck_velocity_rpm", "coulomb_friction_A", "static_friction_A", "viscous_gain_A_per_rpm", "spring_map"):
         assert k in res
-    assert set(res["static_friction_A"]) == {"opening", "closing"}
+    assert set(res["static_friction_A"]) == {"opening", "closing", "by_position"}
     for fig in ("fig2_spring.png", "fig3_friction.png", "fig4_breakaway.png"):
         assert (tmp_path / "id_plots" / fig).stat().st_size > 1000
     cal = load_calibration(tmp_path / "id_calibration.toml")
@@ -167,18 +219,36 @@ def _write(path: Path, names: list[str], data: np.ndarray) -> Path:
     return path
 
 
-def _bad(tmp_path: Path, names: list[str], data: np.ndarray, expect: str) -> None:
-    log = _write(tmp_path / "bad.csv", names, data)
-    cal = tmp_path / "cal.toml"
-    js = tmp_path / "out.json"
-    r = _cli("identify", "--log", str(log), "--json", str(js), "--calibration-out", str(cal), "--no-plots")
-    assert r.returncode == 2
+def _one_error(r: subprocess.CompletedProcess, expect: str) -> str:
+    """Exit 2, exactly one line on stderr (no traceback, no library warning), containing `expect`."""
+    assert r.returncode == 2, (r.returncode, r.stderr)
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1, r.stderr
+    assert lines[0].startswith("egrctl: error: "), lines[0]
     assert expect in lines[0], lines[0]
-    assert "Traceback" not in r.stderr
-    assert not cal.exists() and not js.exists()
-    assert not list(tmp_path.glob("*.tmp*"))
+    assert "Traceback" not in r.stderr and "Warning" not in r.stderr
+    return lines[0]
+
+
+def _tree(root: Path) -> list[str]:
+    return sorted(str(p.relative_to(root)) for p in root.rglob("*"))
+
+
+def _bad(tmp_path: Path, names: list[str], data: np.ndarray, expect: str, text: str | None = None) -> str:
+    log = _write(tmp_path / "bad.csv", names, data)
+    if text is not None:
+        log.write_text(text)
+    cal = tmp_path / "cal.toml"
+    js = tmp_path / "out" / "out.json"
+    r = _cli("identify", "--log", str(log), "--json", str(js), "--calibration-out", str(cal), "--plots", str(tmp_path / "plots"))
+    line = _one_error(r, expect)
+    assert _tree(tmp_path) == ["bad.csv"]  # no JSON, calibration, plots, folders or temporaries
+    return line
+
+
+def _csv_text(names: list[str], data: np.ndarray) -> list[str]:
+    """The lines of the CSV file: line 1 is the header, data row i is on line i + 2."""
+    return [",".join(names)] + [",".join(f"{x:.9g}" for x in row) for row in data]
 
 
 def test_bad_log_missing_channel(tmp_path: Path, short_csv) -> None:
@@ -190,14 +260,57 @@ def test_bad_log_non_monotonic_time(tmp_path: Path, short_csv) -> None:
     names, data = short_csv
     d = data.copy()
     d[1000, 0] = d[998, 0]
-    _bad(tmp_path, names, d, "time_s is not strictly increasing")
+    _bad(tmp_path, names, d, "bad.csv: line 1002: time_s is not strictly increasing")
 
 
 def test_bad_log_nan(tmp_path: Path, short_csv) -> None:
     names, data = short_csv
     d = data.copy()
     d[1500, 2] = np.nan
-    _bad(tmp_path, names, d, "'position_pct' has NaN")
+    _bad(tmp_path, names, d, "bad.csv: line 1502: channel 'position_pct' has NaN")
+
+
+def test_bad_csv_rows_are_located_by_file_line(tmp_path: Path, short_csv) -> None:
+    names, data = short_csv
+    lines = _csv_text(names, data)
+    short = lines.copy()
+    short[10] = ",".join(short[10].split(",")[:-1])  # data row 9, file line 11
+    msg = _bad(tmp_path, names, data, "bad.csv: line 11: 6 values, but the header (line 1) names 7 columns",
+               "\n".join(short) + "\n")
+    tail = msg.split("bad.csv:", 1)[1]
+    assert "usecols" not in tail and "row" not in tail
+    text = lines.copy()
+    text[42] = text[42].replace(text[42].split(",")[3], "abc", 1)  # file line 43, column duty
+    _bad(tmp_path, names, data, "bad.csv: line 43: value 'abc' of column 'duty' is not a number", "\n".join(text) + "\n")
+    # a blank line does not shift the count
+    blank = lines[:5] + [""] + lines[5:]
+    blank[20] = blank[20] + ",7"  # file line 21
+    _bad(tmp_path, names, data, "bad.csv: line 21: 8 values", "\n".join(blank) + "\n")
+
+
+def test_bad_csv_header_only(tmp_path: Path, short_csv) -> None:
+    names, data = short_csv
+    _bad(tmp_path, names, data, "bad.csv: has no data rows", ",".join(names) + "\n")
+
+
+def test_bad_log_missing_phase_or_speed(tmp_path: Path, short_csv) -> None:
+    names, data = short_csv
+    k = names.index("phase")
+    msg = _bad(tmp_path, [n for n in names if n != "phase"], np.delete(data, k, axis=1), "needs channel 'phase'")
+    assert "segmented" in msg and "procedure step code" in msg
+    k = names.index("speed_rpm")
+    msg = _bad(tmp_path, [n for n in names if n != "speed_rpm"], np.delete(data, k, axis=1), "needs channel 'speed_rpm'")
+    assert "bench speed sensor" in msg
+
+
+def test_channel_map_two_channels_one_column(tmp_path: Path, short_csv) -> None:
+    names, data = short_csv
+    log = _write(tmp_path / "log.csv", names, data)
+    for spec, pair in (("current_A=time_s", "'current_A' and 'time_s'"), ("duty=PWM,vbat_V=PWM", "'duty' and 'vbat_V'")):
+        r = _cli("identify", "--log", str(log), "--channel-map", spec, "--json", str(tmp_path / "o" / "x.json"))
+        line = _one_error(r, f"{pair} both read log column")
+        assert "non-physical" not in line
+        assert _tree(tmp_path) == ["log.csv"]
 
 
 def test_bad_log_too_short(tmp_path: Path, short_csv) -> None:
@@ -233,3 +346,51 @@ def test_mdf_multirate_groups_and_channel_map(tmp_path: Path) -> None:
     r = analyse(back, source=str(p))["result"]
     for k in ("stribeck_velocity_rpm", "coulomb_friction_A", "viscous_gain_A_per_rpm"):
         assert r[k] == pytest.approx(an["result"][k], rel=0.02)
+
+
+# ---------------------------------------------------------------- bad MDF4 and all-or-nothing outputs
+
+
+def test_truncated_mf4_is_one_line(tmp_path: Path) -> None:
+    _, log, _ = _identified("default")
+    good = write_log(tmp_path / "good.mf4", log)
+    assert good.stat().st_size > 3_000_000
+    bad = tmp_path / "t.mf4"
+    bad.write_bytes(good.read_bytes()[:3_000_000])
+    good.unlink()
+    r = _cli("identify", "--log", str(bad), "--json", str(tmp_path / "x" / "id.json"))
+    _one_error(r, "t.mf4: not a readable MDF4 file (truncated or corrupt)")
+    assert "AttributeError" not in r.stderr and "Exception ignored" not in r.stderr
+    assert _tree(tmp_path) == ["t.mf4"]
+    (tmp_path / "n.mf4").write_text("time_s,current_A\n")
+    r = _cli("identify", "--log", str(tmp_path / "n.mf4"), "--json", str(tmp_path / "x" / "id.json"))
+    _one_error(r, "n.mf4: not an MDF4 file")
+
+
+VALVE = str(ROOT / "valves" / "default.toml")
+
+
+def test_failed_valve_run_leaves_nothing(tmp_path: Path) -> None:
+    # the calibration destination is a folder: refused before the bench run, no bench log left
+    (tmp_path / "x_calibration.toml").mkdir()
+    _one_error(_cli("identify", "--valve", VALVE, "--json", str(tmp_path / "x.json")), "x_calibration.toml")
+    assert _tree(tmp_path) == ["x_calibration.toml"]
+    # a bad --log-out suffix: refused before any folder is made
+    r = _cli("identify", "--valve", VALVE, "--json", str(tmp_path / "r" / "id.json"), "--log-out", str(tmp_path / "r" / "b.txt"))
+    _one_error(r, "unknown log format '.txt'")
+    assert not (tmp_path / "r").exists()
+    # the plots folder can not be created: fails before the bench run, nothing left
+    (tmp_path / "file").write_text("")
+    r = _cli("identify", "--valve", VALVE, "--json", str(tmp_path / "p" / "id.json"), "--plots", str(tmp_path / "file" / "plots"))
+    _one_error(r, "cannot create folder")
+    assert _tree(tmp_path) == ["file", "x_calibration.toml"]
+
+
+def test_aborted_bench_run_leaves_nothing(tmp_path: Path) -> None:
+    text = (ROOT / "valves" / "default.toml").read_text()
+    lines = [("Ts_Nm = 5.0" if ln.startswith("Ts_Nm") else ln) for ln in text.splitlines()]
+    valve = tmp_path / "stuck.toml"
+    valve.write_text("\n".join(lines) + "\n")
+    r = _cli("identify", "--valve", str(valve), "--json", str(tmp_path / "out" / "id.json"))
+    _one_error(r, "did not move")
+    assert _tree(tmp_path) == ["stuck.toml"]

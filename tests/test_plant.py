@@ -205,3 +205,7 @@ def test_lugre_option_holds_and_breaks_away(valve):
     ramp = egrctl.current_ramp(lug, position_pct=50.0, rate_A_per_s=10.0)
     peak = float(np.max(ramp["current_A"]))
     assert peak - spring == pytest.approx(cap, rel=0.05)
+    # the breakaway test sees through pre-sliding (its first micro-motion is not breakaway)
+    res = egrctl.breakaway(ramp, lug)
+    assert res["static_friction_A"] == pytest.approx(cap, rel=0.05)
+    assert res["breakaway_time_s"] > 0.5

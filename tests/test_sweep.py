@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from egrctl import EgrctlError
-from egrctl.sweep import draw_variants, load_tolerances, run_sweep
+from egrctl.sweep import breakaway_margin_Nm, draw_variants, load_tolerances, run_sweep
 from egrctl.valve import default_valve
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -51,20 +51,31 @@ def test_mini_sweep_pass_rates(mini):
     assert set(summ) == {"conventional", "proposed", "precision"}
     for c in summ.values():
         assert c["n"] == 12
-        for k in ("pass_rate", "hunting_rate", "worst_abs_error_pct", "settling_time_s"):
+        for k in ("pass_rate", "hunting_rate", "worst_abs_error_pct", "settling_time_s", "n_infeasible",
+                  "pass_rate_feasible"):
             assert k in c
         assert set(c["worst_abs_error_pct"]) == {"p50", "p95", "p99", "max"}
     # the paper's controllers hunt or stay off target on every variant
     assert summ["conventional"]["pass_rate"] == 0.0
     assert summ["proposed"]["pass_rate"] == 0.0
     assert summ["proposed"]["hunting_rate"] >= 0.9
-    # precision: far smaller errors and hunting (its pass rate is reported, see the issue notes)
-    assert summ["precision"]["pass_rate"] >= summ["proposed"]["pass_rate"]
-    assert summ["precision"]["hunting_rate"] <= 0.5
+    # precision: far smaller errors and hunting, and a real pass rate. On this fixed draw it passes
+    # 9 of 12 (about 63 % of the 500-variant seed-0 sweep in mode a); assert 6 of 12 as the margin.
+    assert summ["precision"]["pass_rate"] >= 6 / 12
+    assert summ["precision"]["hunting_rate"] <= 0.25
     assert summ["precision"]["worst_abs_error_pct"]["p50"] < 0.5 * summ["proposed"]["worst_abs_error_pct"]["p50"]
     assert (out / "distributions.png").stat().st_size > 1000
     assert (out / "variants.json").exists()
     assert "12/12" in r.stderr + r.stdout  # the rich progress bar
+
+
+def test_breakaway_feasibility():
+    nom = default_valve()
+    assert breakaway_margin_Nm(nom) < 0  # the default valve opens at 20 A everywhere
+    p = nom.params
+    weak = nom.with_params(Ts_Nm=1.3 * p["Ts_Nm"], spring_stiffness_N_per_mm=1.2 * p["spring_stiffness_N_per_mm"],
+                           spring_preload_mm=1.2 * p["spring_preload_mm"])
+    assert breakaway_margin_Nm(weak) > 0  # Ts +30 % with spring +20 %: no breakaway at 95 %
 
 
 def test_sweep_is_deterministic_and_pool_matches_serial():

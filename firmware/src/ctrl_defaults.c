@@ -1,4 +1,4 @@
-/* Default configuration for the default valve (DESIGN.md section 1/2).
+/* Default configuration for the default valve (docs/DESIGN.md section 1/2).
  * Separate translation unit: dropped by --gc-sections when unused. */
 #include "egrfw/ctrl.h"
 
@@ -46,25 +46,30 @@ void egrfw_ctrl_cfg_default(egrfw_ctrl_cfg_t *cfg)
     cfg->precision.fast_ts_s = 50.0e-6f;
     cfg->precision.i_max_A = 20.0f;
     cfg->precision.L_H = 1.0e-4f;
-    cfg->precision.lag_s = 1.25e-3f;   /* sensor lag + half a position period */
+    cfg->precision.R_ohm = 0.1f;
+    cfg->precision.pulse_k_init = 0.005f;
+    cfg->precision.pulse_w_max = 60u;
+    cfg->precision.lag_s = 1.75e-3f;   /* sensor lag + half a position period + 0.5 ms margin */
     cfg->precision.brk_open_A = 10.7f;
     cfg->precision.brk_close_A = 10.7f;
     cfg->precision.coulomb_A = 0.8f;
-    cfg->precision.a_brake_pct_s2 = 4.5e4f;
+    cfg->precision.a_brake_pct_s2 = 6.0e4f;
     cfg->precision.a_brake_min_pct_s2 = 1.0e4f;
     cfg->precision.acc_v_pct_s = 300.0f;
     cfg->precision.acc_gain = 0.35f;
+    cfg->precision.jk_A_per_pct_s2 = 3.3e-5f;  /* the default valve; set from the valve file by the host tools */
     cfg->precision.v_max_pct_s = 2000.0f;
+    cfg->precision.a_far_gain = 4.0f;
+    cfg->precision.e_knee_pct = 5.0f;
     cfg->precision.kv_A_per_pct_s = 0.03f;
-    cfg->precision.v_filt = 0.5f;
-    cfg->precision.e_move_pct = 0.5f;
+    cfg->precision.v_filt = 0.8f;
+    cfg->precision.e_move_pct = 0.8f;
     cfg->precision.hold_band_pct = 0.1f;
     cfg->precision.pulse_init_A = 0.5f;
     cfg->precision.pulse_min_A = -4.0f;
     cfg->precision.pulse_max_A = 10.0f;
     cfg->precision.pulse_up_A = 0.5f;
     cfg->precision.pulse_down_A = 0.3f;
-    cfg->precision.pulse_gain_A_per_pct = 2.0f;
     cfg->precision.brk_ramp_A_per_s = 2000.0f;
     cfg->precision.pulse_ticks = 4u;
     cfg->precision.settle_ticks = 8u;

@@ -35,14 +35,16 @@ int egrfw_precision_init(egrfw_precision_t *p, const egrfw_precision_cfg_t *cfg)
         !egrfw_isfinite(cfg->pulse_max_A) || !(cfg->pulse_min_A <= cfg->pulse_init_A) ||
         !(cfg->pulse_init_A <= cfg->pulse_max_A) || !egrfw_isfinite(cfg->pulse_up_A) ||
         !egrfw_isfinite(cfg->pulse_down_A) || cfg->pulse_up_A < 0.0f || cfg->pulse_down_A < 0.0f ||
-        !egrfw_isfinite(cfg->pulse_gain_A_per_pct) || !egrfw_isfinite(cfg->brk_ramp_A_per_s) ||
-        cfg->brk_ramp_A_per_s < 0.0f || cfg->pulse_gain_A_per_pct < 0.0f ||
-        !egrfw_prec_pos(cfg->acc_v_pct_s) || !egrfw_prec_pos(cfg->acc_gain) ||
+        !egrfw_isfinite(cfg->brk_ramp_A_per_s) || cfg->brk_ramp_A_per_s < 0.0f ||
+        !egrfw_prec_pos(cfg->acc_v_pct_s) || !egrfw_prec_pos(cfg->acc_gain) || !egrfw_prec_pos(cfg->jk_A_per_pct_s2) ||
+        !(cfg->a_far_gain >= 0.0f) || !(cfg->e_knee_pct >= 0.0f) ||
         !egrfw_prec_pos(cfg->a_brake_min_pct_s2) || cfg->a_brake_min_pct_s2 > cfg->a_brake_pct_s2 ||
         !egrfw_isfinite(cfg->lag_s) || cfg->lag_s < 0.0f || !egrfw_isfinite(cfg->coulomb_A) ||
         cfg->coulomb_A < 0.0f || !egrfw_isfinite(cfg->brk_open_A) || cfg->brk_open_A < 0.0f ||
         !egrfw_isfinite(cfg->brk_close_A) || cfg->brk_close_A < 0.0f || cfg->pulse_ticks < 1u ||
-        cfg->pulse_ticks > 30u || cfg->settle_ticks < 1u) {
+        cfg->pulse_ticks > 30u || cfg->settle_ticks < 1u || cfg->pulse_w_max < cfg->pulse_ticks ||
+        cfg->pulse_w_max > 127u || !egrfw_isfinite(cfg->R_ohm) || cfg->R_ohm < 0.0f ||
+        !egrfw_prec_pos(cfg->pulse_k_init)) {
         return EGRFW_ERR_PARAM;
     }
     if (egrfw_table_check(&cfg->ff_open) != EGRFW_OK || egrfw_table_check(&cfg->ff_close) != EGRFW_OK ||
@@ -78,8 +80,9 @@ void egrfw_precision_reset(egrfw_precision_t *p)
     p->i_ref = 0.0f;
     p->pulses = 0u;
     p->misses = 0u;
-    p->pulse_w[0] = p->cfg.pulse_ticks;
-    p->pulse_w[1] = p->cfg.pulse_ticks;
+    p->pulse_k[0] = p->cfg.pulse_k_init;
+    p->pulse_k[1] = p->cfg.pulse_k_init;
+    p->pulse_amp = 0.0f;
     p->pulse_ticks = p->cfg.pulse_ticks;
     p->pulse_sat = 0u;
     p->still = 0u;
@@ -107,33 +110,34 @@ static void egrfw_prec_decide(egrfw_precision_t *p, float e_meas)
 {
     const float ae = egrfw_absf(e_meas);
     if (p->pulse_pending) {
+        /* displacement model of one pulse: moved % = k * width^2 (the impulse above the
+         * breakaway grows with the width, the travel with its square). Log-scale secant:
+         * k is replaced by its measured value, at most 4x per pulse either way. */
         const float moved = p->pulse_dir ? (p->pulse_y0 - p->y1) : (p->y1 - p->pulse_y0);
+        const float w = (float)p->pulse_ticks;
         float *pa = &p->pulse_A[p->pulse_dir];
-        uint8_t *pw = &p->pulse_w[p->pulse_dir];
-        if (moved < 0.05f && p->pulse_sat && *pw < 4u * p->cfg.pulse_ticks) {
-            (*pw)++;  /* amplitude at the voltage limit: widen the pulse instead */
+        float *pk = &p->pulse_k[p->pulse_dir];
+        if (moved < 0.05f) {
+            /* no count changed: widen (k down) and, at the widest pulse, raise the amplitude */
+            *pk *= 0.4f;
+            if (p->pulse_ticks >= p->cfg.pulse_w_max || p->pulse_sat) {
+                *pa += p->cfg.pulse_up_A * (float)(1u + p->misses);
+            }
             if (p->misses < 4u) {
                 p->misses++;
             }
-        } else if (moved < 0.05f) {
-            *pa += p->cfg.pulse_up_A * (float)(1u + p->misses);
-            if (p->misses < 4u) {
-                p->misses++;
-            }
-        } else if (moved > p->pulse_e0 + p->cfg.hold_band_pct && *pw > p->cfg.pulse_ticks) {
-            (*pw)--;
-            p->misses = 0u;
-        } else if (moved > p->pulse_e0 + p->cfg.hold_band_pct) {
-            *pa -= p->cfg.pulse_down_A;
-            p->misses = 0u;
         } else {
+            *pk = egrfw_clampf(moved / (w * w), 0.25f * *pk, 4.0f * *pk);
+            if (moved > p->pulse_e0 + p->cfg.hold_band_pct && p->pulse_ticks <= p->cfg.pulse_ticks) {
+                *pa -= p->cfg.pulse_down_A;  /* even the narrowest pulse throws too far */
+            }
             p->misses = 0u;
-            /* landed: keep */
         }
+        *pk = egrfw_clampf(*pk, 1.0e-5f, 10.0f);
         *pa = egrfw_clampf(*pa, p->cfg.pulse_min_A, p->cfg.pulse_max_A);
         p->pulse_pending = 0u;
     }
-    if (ae <= p->cfg.hold_band_pct) {
+    if (ae <= p->cfg.hold_band_pct + 1.0e-3f) {  /* + float rounding: a count is 0.1 % */
         p->phase = EGRFW_PREC_HOLD;
         p->far = 0u;
     } else if (ae > p->cfg.e_move_pct) {
@@ -190,10 +194,26 @@ float egrfw_precision_step(egrfw_precision_t *p, float ref_pct, float pos_pct)
     case EGRFW_PREC_MOVE: {
         const float s = (p->e >= 0.0f) ? 1.0f : -1.0f;
         const float ab = p->a_brake * egrfw_prec_tab(&c->kin, ref_pct);
-        const float vr = s * egrfw_minf(c->v_max_pct_s, egrfw_prec_sqrt(2.0f * ab * ae));
+        /* braking parabola, (1 + a_far_gain) times steeper beyond e_knee from the target: the
+         * far part of the approach brakes harder, the last e_knee gently (lag and inertia
+         * tolerance): v^2 = 2 ab (|e| + a_far_gain max(|e| - e_knee, 0)) */
+        const float vr = s * egrfw_minf(c->v_max_pct_s,
+                                        egrfw_prec_sqrt(2.0f * ab * (ae + c->a_far_gain * egrfw_maxf(ae - c->e_knee_pct, 0.0f))));
         const float ff = (s > 0.0f) ? egrfw_prec_tab(&c->ff_open, p->x_est) : egrfw_prec_tab(&c->ff_close, p->x_est);
         float u = c->kv_A_per_pct_s * (vr - p->v_hat) + s * c->coulomb_A;
         const uint8_t dir = (uint8_t)(s < 0.0f);
+        {
+            /* faster than the braking parabola: feed the deceleration it asks for forward
+             * through the calibrated inertia (current = jk * decel / kin), blended in over
+             * the first 20 % of speed excess; the P law alone brakes too late on heavy valves */
+            const float avr = egrfw_absf(vr);
+            const float sv = s * p->v_hat;
+            if (sv > 0.0f && avr < c->v_max_pct_s && sv > avr) {
+                const float blend = egrfw_minf((sv - avr) / (0.2f * avr + 1.0f), 1.0f);
+                const float kx = egrfw_maxf(egrfw_prec_tab(&c->kin, p->x_est), 0.1f);
+                u -= s * blend * c->jk_A_per_pct_s2 * ab / kx;
+            }
+        }
         if (p->still >= 2u) {
             /* stuck: at least the learned breakaway, plus a ramp while it holds */
             float mag = (u * s > 0.0f) ? egrfw_absf(u) : 0.0f;
@@ -238,12 +258,19 @@ float egrfw_precision_step(egrfw_precision_t *p, float ref_pct, float pos_pct)
     }
     case EGRFW_PREC_PULSE: {
         const uint8_t dir = (uint8_t)(e_meas < 0.0f);
-        const float amp = p->brk_A[dir] + p->pulse_A[dir] + c->pulse_gain_A_per_pct * egrfw_absf(e_meas);
+        const float aem = egrfw_absf(e_meas);
+        const float amp = p->brk_A[dir] + p->pulse_A[dir];
+        /* width for the measured remaining error from the displacement model */
+        const float w = egrfw_clampf(egrfw_prec_sqrt(aem / p->pulse_k[dir]), (float)c->pulse_ticks,
+                                     (float)c->pulse_w_max);
+        i = egrfw_prec_elastic(p, pos_pct);
+        p->ff_A = i;
         p->pulse_dir = dir;
         p->pulse_y0 = pos_pct;
-        p->pulse_e0 = egrfw_absf(e_meas);
-        /* peak current of a +d/-d pulse: d*vbat*pulse_ticks*fast_ts/L; vbat applied in fast() */
-        p->pulse_ticks = p->pulse_w[dir];
+        p->pulse_e0 = aem;
+        p->pulse_ticks = (uint8_t)(w + 0.5f);
+        p->pulse_amp = dir ? -amp : amp;
+        /* current ramp amp/width: L di/dt part of the duty; R*i added in fast() */
         p->pulse_duty = amp * c->L_H / ((float)p->pulse_ticks * c->fast_ts_s);
         p->fast_count = (uint8_t)(2u * p->pulse_ticks);
         p->pulse_pending = 1u;
@@ -251,8 +278,6 @@ float egrfw_precision_step(egrfw_precision_t *p, float ref_pct, float pos_pct)
         p->pulses++;
         p->phase = EGRFW_PREC_SETTLE;
         p->still = 0u;
-        i = egrfw_prec_elastic(p, pos_pct);
-        p->ff_A = i;
         break;
     }
     case EGRFW_PREC_HOLD:
@@ -288,19 +313,29 @@ float egrfw_precision_step(egrfw_precision_t *p, float ref_pct, float pos_pct)
 uint8_t egrfw_precision_fast(egrfw_precision_t *p, float vbat_V, float *duty)
 {
     float d;
+    float frac;
+    float w;
+    float n;
     if (p->fast_count == 0u) {
         return 0u;
     }
-    d = p->pulse_duty / egrfw_maxf(vbat_V, 6.0f);
-    if (d >= 1.0f) {
-        d = 1.0f;
-        p->pulse_sat = 1u;
-    }
-    if (p->fast_count <= p->pulse_ticks) {
-        d = -d;  /* second half: bring the current back */
+    w = (float)p->pulse_ticks;
+    n = (float)(2u * p->pulse_ticks - p->fast_count);  /* ticks done, 0..2w-1 */
+    /* triangle current ff -> ff + amp -> ff: +-L*amp/width, plus R times the planned current */
+    if (p->fast_count > p->pulse_ticks) {
+        d = p->pulse_duty;
+        frac = (n + 0.5f) / w;
+    } else {
+        d = -p->pulse_duty;  /* second half: bring the current back */
+        frac = (2.0f * w - n - 0.5f) / w;
     }
     if (p->pulse_dir) {
         d = -d;
+    }
+    d = (d + p->cfg.R_ohm * (p->ff_A + frac * p->pulse_amp)) / egrfw_maxf(vbat_V, 6.0f);
+    if (d >= 1.0f || d <= -1.0f) {
+        d = egrfw_clampf(d, -1.0f, 1.0f);
+        p->pulse_sat = 1u;
     }
     p->fast_count--;
     *duty = d;

@@ -23,6 +23,12 @@ static void test_pi_init_rejects_bad_cfg(void **state)
     c = cfg_default();
     c.out_min = 2.0f;
     assert_int_not_equal(egrfw_pi_init(&pi, &c), EGRFW_OK);
+    c = cfg_default();
+    c.kp = -1.0f;
+    assert_int_not_equal(egrfw_pi_init(&pi, &c), EGRFW_OK);
+    c = cfg_default();
+    c.ki = -1.0f;
+    assert_int_not_equal(egrfw_pi_init(&pi, &c), EGRFW_OK);
 }
 
 static void test_pi_linear(void **state)

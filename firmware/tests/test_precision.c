@@ -40,6 +40,21 @@ static void test_init_rejects_bad_params(void **state)
     c = cfg_default();
     c.kv_A_per_pct_s = -1.0f;
     assert_int_equal(egrfw_precision_init(&p, &c), EGRFW_ERR_PARAM);
+    c = cfg_default();
+    c.pulse_w_max = (uint8_t)(c.pulse_ticks - 1u);
+    assert_int_equal(egrfw_precision_init(&p, &c), EGRFW_ERR_PARAM);
+    c = cfg_default();
+    c.pulse_w_max = 128u;
+    assert_int_equal(egrfw_precision_init(&p, &c), EGRFW_ERR_PARAM);
+    c = cfg_default();
+    c.pulse_k_init = 0.0f;
+    assert_int_equal(egrfw_precision_init(&p, &c), EGRFW_ERR_PARAM);
+    c = cfg_default();
+    c.R_ohm = -0.1f;
+    assert_int_equal(egrfw_precision_init(&p, &c), EGRFW_ERR_PARAM);
+    c = cfg_default();
+    c.jk_A_per_pct_s2 = 0.0f;
+    assert_int_equal(egrfw_precision_init(&p, &c), EGRFW_ERR_PARAM);
 }
 
 /* Large error from standstill: MOVE, current towards the target, preloaded to breakaway. */
@@ -86,37 +101,49 @@ static void test_hold_is_feedforward_only(void **state)
     assert_int_equal(p.pulses, 0u);
 }
 
-/* Small error, stuck: one pulse (+d then -d at 20 kHz), amplitude adapted up if it did not move. */
+/* Small error, stuck: one pulse (+d then -d at 20 kHz), its width from the displacement
+ * model k (moved = k w^2); a pulse that did not move makes k smaller (next one wider) and
+ * leaves the amplitude alone until the pulse is at its widest. */
 static void test_pulse_and_adaptation(void **state)
 {
     egrfw_precision_t p;
     egrfw_precision_cfg_t c = cfg_default();
     float duty = 0.0f;
     float a0;
+    float k0;
     int k;
     int fast = 0;
+    uint8_t w0;
     (void)state;
     assert_int_equal(egrfw_precision_init(&p, &c), EGRFW_OK);
     a0 = p.pulse_A[0];
+    k0 = p.pulse_k[0];
+    assert_float_equal(k0, c.pulse_k_init, 1e-9f);
     for (k = 0; k < 40 && p.pulses == 0u; k++) {
         (void)egrfw_precision_step(&p, 50.3f, 50.0f);
     }
     assert_int_equal(p.pulses, 1u);
     assert_int_equal(p.pulse_dir, 0u);
+    w0 = p.pulse_ticks;
+    assert_true(w0 >= c.pulse_ticks && w0 <= c.pulse_w_max);
     while (egrfw_precision_fast(&p, 12.0f, &duty)) {
-        if (fast < (int)c.pulse_ticks) {
+        if (fast < (int)w0) {
             assert_true(duty > 0.0f);
         } else {
             assert_true(duty < 0.0f);
         }
+        assert_true(duty >= -1.0f && duty <= 1.0f);
         fast++;
     }
-    assert_int_equal(fast, 2 * (int)c.pulse_ticks);
-    /* the valve did not move: the next decision raises the amplitude */
+    assert_int_equal(fast, 2 * (int)w0);
+    /* the valve did not move: the next decision widens the pulse, same amplitude */
     for (k = 0; k < 40 && p.pulses == 1u; k++) {
         (void)egrfw_precision_step(&p, 50.3f, 50.0f);
     }
-    assert_float_equal(p.pulse_A[0], a0 + c.pulse_up_A, 1e-5f);
+    assert_int_equal(p.pulses, 2u);
+    assert_true(p.pulse_k[0] < k0);
+    assert_true(p.pulse_ticks > w0);
+    assert_float_equal(p.pulse_A[0], a0, 1e-5f);
 }
 
 int main(void)

@@ -1,4 +1,4 @@
-/* Valve plant simulator. See egr_plant.h and DESIGN.md section 1.
+/* Valve plant simulator. See egr_plant.h and docs/DESIGN.md section 1.
  *
  * Integration per sub-step h:
  *  - stuck: speed is exactly 0; only the current moves (exact RL update);

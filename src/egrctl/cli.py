@@ -21,7 +21,9 @@ Handler = Callable[[argparse.Namespace], int]
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
-        sys.stderr.write(f"{self.prog}: error: {message} (see --help)\n")
+        sub = self.prog.removeprefix("egrctl").strip()
+        where = f"{sub}: " if sub else ""
+        sys.stderr.write(f"egrctl: error: {where}{message} (see egrctl {sub + ' ' if sub else ''}--help)\n")
         raise SystemExit(2)
 
 
@@ -139,8 +141,8 @@ def build_parser() -> argparse.ArgumentParser:
     _valve_arg(ramp)
     ramp.add_argument("--position", type=finite_float, default=50.0, help="start position in %% (50)")
     ramp.add_argument("--rate", type=finite_float, default=10.0, help="ramp rate in A/s (10)")
-    ramp.add_argument("--seed", type=int, default=0)
-    ramp.add_argument("--out", default="out/ramp", help="output folder")
+    ramp.add_argument("--seed", type=int, default=0, help="current-sensor noise seed (0)")
+    ramp.add_argument("--out", default="out/ramp", help="output folder (out/ramp)")
     ramp.set_defaults(func=cmd_ramp)
 
     for register in _extra_commands():
@@ -163,7 +165,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = ap.parse_args(argv)
     func: Handler | None = getattr(args, "func", None)
     if func is None:
-        ap.print_help()
+        which = "valve show" if getattr(args, "command", None) == "valve" else "a command"
+        sys.stderr.write(f"egrctl: error: choose {which} (see egrctl --help)\n")
         return 2
     try:
         if getattr(args, "valve", None) is None and hasattr(args, "_default_valve"):

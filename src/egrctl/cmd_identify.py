@@ -22,7 +22,8 @@ from .errors import EgrctlError
 
 def cmd_identify(args: argparse.Namespace) -> int:
     from .identify import analyse, run_bench, save_outputs, true_values
-    from .logs import parse_channel_map, read_log, write_log
+    from .logs import LOG_SUFFIXES, parse_channel_map, read_log, write_log
+    from .outputs import OutputFiles
     from .valve import default_valve_path, load_valve
 
     json_path = Path(args.json)
@@ -32,7 +33,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
     valve_path = args.valve_file
     if args.log is None and valve_path is None:
         raise EgrctlError("give --valve FILE (run the bench in SIL) or --log FILE (analyse a recorded log)")
-    valve = load_valve(valve_path if valve_path is not None else default_valve_path())
+    # every argument check before anything is written or run
     if args.log is not None:
         if args.log_out:
             raise EgrctlError("--log-out is only for --valve runs (the SIL bench writes the log)")
@@ -42,20 +43,35 @@ def cmd_identify(args: argparse.Namespace) -> int:
         if args.channel_map:
             raise EgrctlError("--channel-map is only for --log")
         log_path = Path(args.log_out) if args.log_out else Path(f"{stem}_bench.mf4")
-        write_log(log_path, run_bench(valve, seed=args.seed))
+        if log_path.suffix.lower() not in LOG_SUFFIXES:
+            raise EgrctlError(f"--log-out {log_path}: unknown log format {log_path.suffix!r} (use .mf4 or .csv)")
         cmap = {}
-    log = read_log(log_path, cmap, i_max_A=valve.params["i_max_A"])
-    an = analyse(log, source=str(log_path))
-    if args.log is None:
-        an["result"]["true"] = true_values(valve)
-        an["result"]["valve"] = valve.name
-    an["result"]["log"] = str(log_path)
-    an["result"]["calibration"] = str(cal_path)
-    save_outputs(an, json_path, cal_path)
-    if plots is not None:
-        from .plots_identify import plot_identification
+    finals = [json_path, cal_path] + ([log_path] if args.log is None else [])
+    if len({p.resolve() for p in finals}) != len(finals):
+        raise EgrctlError("--json, --calibration-out and --log-out must be different files")
+    valve = load_valve(valve_path if valve_path is not None else default_valve_path())
+    # all or nothing: the outputs take their names only when the whole command succeeded
+    with OutputFiles() as files:
+        json_tmp, cal_tmp = files.path(json_path), files.path(cal_path)
+        if plots is not None:
+            files.folder(plots)  # before the bench run: an unwritable folder fails fast
+        if args.log is None:
+            read_path = files.path(log_path)
+            write_log(read_path, run_bench(valve, seed=args.seed))
+        else:
+            read_path = log_path
+        log = read_log(read_path, cmap, i_max_A=valve.params["i_max_A"])
+        an = analyse(log, source=str(log_path))
+        if args.log is None:
+            an["result"]["true"] = true_values(valve)
+            an["result"]["valve"] = valve.name
+        an["result"]["log"] = str(log_path)
+        an["result"]["calibration"] = str(cal_path)
+        save_outputs(an, json_tmp, cal_tmp)
+        if plots is not None:
+            from .plots_identify import plot_identification
 
-        plot_identification(an, log, plots, valve.name if args.log is None else log_path.name)
+            plot_identification(an, log, plots, valve.name if args.log is None else log_path.name, path_for=files.path)
     r = an["result"]
     print(
         f"Stribeck {r['stribeck_velocity_rpm']:.2f} rpm, Tc {r['coulomb_friction_A']:.3f} A, "
@@ -70,7 +86,10 @@ def register(sub: Any) -> None:
     p.add_argument("--valve", dest="valve_file", default=None, help="valve TOML: run the bench procedures in SIL (also the i_max for the unit check of --log)")
     p.add_argument("--log", default=None, help="recorded bench log (.csv or .mf4) to analyse")
     p.add_argument("--channel-map", action="append", default=None, metavar="MAP",
-                   help="TOML file or NAME=LOG_NAME pairs mapping log channels onto time_s, current_A, position_pct, duty, vbat_V, speed_rpm, phase")
+                   help="maps log channels onto time_s, current_A, position_pct, duty, vbat_V, speed_rpm, phase: "
+                   "NAME=LOG_NAME pairs separated by commas and/or spaces (quote the argument), e.g. "
+                   "'current_A=I_Mot,time_s=Zeit', or a TOML file of NAME = \"LOG_NAME\" lines (optionally under "
+                   "[channels]; use it for log names with spaces or commas); repeatable")
     p.add_argument("--json", required=True, help="output JSON with the DESIGN section 6 keys")
     p.add_argument("--log-out", default=None, help="bench log written by a --valve run (.mf4 or .csv; default <json stem>_bench.mf4)")
     p.add_argument("--calibration-out", default=None, help="calibration TOML (default <json stem>_calibration.toml)")

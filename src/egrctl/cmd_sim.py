@@ -86,51 +86,79 @@ def _load_cal(path: str | None) -> Any:
     return load_calibration(path)
 
 
+def _summary(controller: str, m: dict[str, Any], start_pct: float) -> str:
+    st = "never" if m["settling_time_s"] is None else f"{m['settling_time_s']:.3f} s"
+    return (
+        f"{controller} {start_pct:g} -> {m['setpoint_pct']:g} %: final {m['final_pct']:.2f} % "
+        f"(error {m['steady_error_pct']:+.2f} %), pp {m['pp_last_1s_pct']:.2f} % over the last "
+        f"{m['pp_window_s']:g} s, hunting {'yes' if m['hunting'] else 'no'}, "
+        f"settling {st} (band {m['settling_band_pct']:g} %)"
+    )
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
+    from .logs import LOG_SUFFIXES
+    from .outputs import OutputFiles
     from .plots import plot_response
     from .sil import simulate
 
     valve = load_valve(args.valve)
     if args.log_every < 1:
         raise EgrctlError(f"--log-every must be >= 1, got {args.log_every}")
-    from .logs import LOG_SUFFIXES
-
     if args.log and Path(args.log).suffix.lower() not in LOG_SUFFIXES:
         raise EgrctlError(f"log file must end in .csv or .mf4, got {Path(args.log).name}")
     if args.steps and args.setpoint is not None:
         raise EgrctlError("give either --setpoint or --steps, not both")
-    if args.steps:
-        setpoint: Any = parse_steps(args.steps)
+    current = None
+    if args.controller == "current":
+        if args.current is None:
+            raise EgrctlError("--controller current needs --current AMPS (the current reference)")
+        if args.steps or args.setpoint is not None:
+            raise EgrctlError("--controller current takes --current, not --setpoint/--steps")
+        setpoint: Any = args.from_pct
+        current = args.current
+    elif args.current is not None:
+        raise EgrctlError("--current is only for --controller current")
+    elif args.steps:
+        setpoint = parse_steps(args.steps)
     elif args.setpoint is not None:
         setpoint = args.setpoint
     else:
         raise EgrctlError("--setpoint PCT (or --steps) is required")
-    res = simulate(
-        valve,
-        args.controller,
-        setpoint,
-        args.duration,
-        from_pct=args.from_pct,
-        options=parse_options(args.set),
-        calibration=_load_cal(args.calibration),
-        seed=args.seed,
-        substeps=args.substeps,
-    )
-    m = res["metrics"]
-    out = dict(m, valve=valve.name, segments=res["segments"])
-    if args.json:
-        write_json(args.json, out)
-    if args.plot:
-        plot_response(res["arrays"], Path(args.plot), f"{valve.name}: {args.controller}", m)
-    if args.log:
-        write_sil_log(Path(args.log), res["arrays"], valve.params["vbat_V"], every=args.log_every)
-    st = "null" if m["settling_time_s"] is None else f"{m['settling_time_s']:.3f} s"
-    print(
-        f"{args.controller} {m['from_pct']:g} -> {m['setpoint_pct']:g} %: final {m['final_pct']:.2f} % "
-        f"(error {m['steady_error_pct']:+.2f} %), pp last 1 s {m['pp_last_1s_pct']:.2f} %, "
-        f"hunting {'yes' if m['hunting'] else 'no'}, settling {st} (band {m['settling_band_pct']:g} %), "
-        f"{m['sim_seconds'] / max(m['wall_seconds'], 1e-9):,.0f}x real time"
-    )
+    with OutputFiles() as files:
+        json_tmp = files.path(args.json) if args.json else None
+        plot_tmp = files.path(args.plot) if args.plot else None
+        log_tmp = files.path(args.log) if args.log else None
+        res = simulate(
+            valve,
+            args.controller,
+            setpoint,
+            args.duration,
+            from_pct=args.from_pct,
+            options=parse_options(args.set),
+            calibration=_load_cal(args.calibration),
+            current_ref_A=current,
+            seed=args.seed,
+            substeps=args.substeps,
+        )
+        m = res["metrics"]
+        if json_tmp:
+            write_json(json_tmp, dict(m, valve=valve.name, segments=res["segments"]))
+        if plot_tmp:
+            plot_response(res["arrays"], plot_tmp, f"{valve.name}: {args.controller}", m)
+        if log_tmp:
+            write_sil_log(log_tmp, res["arrays"], valve.params["vbat_V"], every=args.log_every)
+    if current is not None:
+        a = res["arrays"]
+        print(
+            f"current {current:g} A from {args.from_pct:g} %: final position {a['position_pct'][-1]:.2f} %, "
+            f"measured current {a['current_meas_A'][-100:].mean():.2f} A"
+        )
+    else:
+        starts = [args.from_pct] + [seg["setpoint_pct"] for seg in res["segments"][:-1]]
+        for seg, start in zip(res["segments"], starts, strict=True):
+            print(f"t = {seg['t0']:g} s: " + _summary(args.controller, seg, start))
+    print(f"{m['sim_seconds']:g} simulated s, {m['sim_seconds'] / max(m['wall_seconds'], 1e-9):,.0f}x real time")
     return 0
 
 
@@ -161,6 +189,11 @@ def run_paper(valve: Valve, seed: int = 0) -> tuple[dict[str, Any], dict[str, An
         metrics[key] = r["metrics"]
         arrays[key] = r["arrays"]
     metrics["fig10_conventional"]["pp_first_half_pct"] = _pp_window(arrays["fig10_conventional"], 1.5, 2.5)
+    # Section 2.2: the identification procedures on the simulated bench
+    from .identify import analyse, run_bench
+
+    ident = analyse(run_bench(valve, seed=seed), source="SIL bench")["result"]
+    metrics["identification"] = ident
     return metrics, arrays
 
 
@@ -169,9 +202,9 @@ def _pp_window(a: dict[str, np.ndarray], t0: float, t1: float) -> float:
     return float(np.ptp(a["position_pct"][sel]))
 
 
-def _fmt(x: Any, unit: str = "", nd: int = 2) -> str:
+def _fmt(x: Any, unit: str = "", nd: int = 2, none: str = "never") -> str:
     if x is None:
-        return "never (null)"
+        return none
     if isinstance(x, bool):
         return "yes" if x else "no"
     return f"{x:.{nd}f}{unit}"
@@ -181,6 +214,7 @@ def paper_report(valve: Valve, m: dict[str, Any]) -> str:
     f4, f4m = m["fig4"], m["fig4_mid_stroke"]
     c, p = m["fig10_conventional"], m["fig10_proposed"]
     p10, p100 = m["fig9_10"], m["fig9_100"]
+    idn = m["identification"]
     rows = [
         (
             "Fig. 4: static friction at 0 % (peak - spring)",
@@ -194,21 +228,30 @@ def paper_report(valve: Valve, m: dict[str, Any]) -> str:
             f"{_fmt(f4m['static_friction_A'], ' A')} (model {_fmt(f4m['expected_static_friction_A'], ' A')})",
         ),
         (
-            "Fig. 4: Coulomb friction at the Stribeck velocity",
+            "Sec. 2.2 / Fig. 4: Stribeck velocity and Coulomb friction (identified on the SIL bench)",
             "0.8 A at 20 rpm",
-            f"{valve.params['Tc_Nm'] / valve.params['kt_Nm_per_A']:.2f} A (valve file; identified by `egrctl identify`)",
+            f"{idn['coulomb_friction_A']:.2f} A (Coulomb level Tc; {idn['details']['gear_friction_at_spring_speed_A']:.2f} A "
+            f"with the viscous part) at {idn['stribeck_velocity_rpm']:.1f} rpm; "
+            f"valve file: Tc {valve.params['Tc_Nm'] / valve.params['kt_Nm_per_A']:.2f} A",
+        ),
+        (
+            "Sec. 2.2: static friction, identified per direction",
+            f"{PAPER['static_friction_A']} A",
+            f"opening {idn['static_friction_A']['opening']:.2f} A, closing {idn['static_friction_A']['closing']:.2f} A "
+            f"(average over positions), viscous gain {idn['viscous_gain_A_per_rpm']:.5f} A/rpm",
         ),
         (
             "Fig. 9: proposed 0 -> 100 %",
             "fast",
             f"settles in {_fmt(p100['settling_time_s'], ' s', 3)} (band {p100['settling_band_pct']:g} %), "
-            f"comes to rest after {_fmt(p100['rest_time_s'], ' s', 3)}",
+            f"comes to rest after {_fmt(p100['rest_time_s'], ' s', 3, none='(still moving at the end)')}",
         ),
         (
             "Fig. 9: proposed 0 -> 10 %",
             "much longer than 100 %",
-            f"comes to rest after {_fmt(p10['rest_time_s'], ' s')} of stick-slip steps, final {_fmt(p10['final_pct'], ' %')}, "
-            f"settling (band {p10['settling_band_pct']:g} %) {_fmt(p10['settling_time_s'], ' s')}",
+            f"comes to rest after {_fmt(p10['rest_time_s'], ' s', none='(still moving at the end)')} of stick-slip "
+            f"steps, final {_fmt(p10['final_pct'], ' %')}, settling (band {p10['settling_band_pct']:g} %) "
+            f"{_fmt(p10['settling_time_s'], ' s')}",
         ),
         (
             "Fig. 10: conventional 0 -> 80 %",
@@ -219,20 +262,32 @@ def paper_report(valve: Valve, m: dict[str, Any]) -> str:
         (
             "Fig. 10: proposed 0 -> 80 %",
             f"{PAPER['fig10_proposed_final_pct']} % (error {PAPER['fig10_proposed_error_pct']} %), no vibration",
-            f"{_fmt(p['final_pct'], ' %')} (error {p['steady_error_pct']:+.2f} %), pp {_fmt(p['pp_last_1s_pct'], ' %', 3)}, "
-            f"hunting {_fmt(p['hunting'])}",
+            f"{_fmt(p['final_pct'], ' %')} (error {p['steady_error_pct']:+.2f} %), pp {_fmt(p['pp_last_1s_pct'], ' %', 3)} "
+            f"in the last 1 s, hunting {_fmt(p['hunting'])}"
+            + (
+                f"; it rests right at breakaway, so current noise gives {p['slips_per_s']:.0f} micro-slips/s"
+                f" that move it by less than {max(p['pp_last_1s_pct'], 0.001):.3f} %"
+                if p["slips_per_s"] > 0
+                else ""
+            ),
         ),
     ]
     lines = [
         f"# egrctl vs the paper, valve `{valve.name}`",
         "",
         "SIL: the float32 firmware against the C plant (20 kHz current loop, 2 kHz position loop, "
-        "4 plant sub-steps per 50 us). Metrics on the true position (DESIGN section 4); settling bands are "
+        "4 plant sub-steps per 50 us). Metrics on the true position (docs/DESIGN.md section 4); settling bands are "
         "the paper's allowable band, 5 % of the reference with a 0.5 % floor.",
         "",
         "| experiment | paper | egrctl |",
         "|---|---|---|",
         *[f"| {a} | {b} | {cc} |" for a, b, cc in rows],
+        "",
+        "The proposed controller's residual error is friction-limited: once the integrator is frozen inside the "
+        "band, the valve stays wherever its last stick-slip jump left it, up to about Ts/Kp = "
+        f"{valve.params['Ts_Nm'] / valve.params['kt_Nm_per_A'] / 3.0:.1f} % from the target. Which side it lands "
+        "on depends on the last jump: the paper's valve stopped above the reference (83.4 %), this run stops "
+        "below it; the size of the error is what the two share.",
         "",
         "Figures: fig4.png, fig4_mid_stroke.png, fig9.png, fig10.png. All numbers: metrics.json.",
         "",
@@ -241,26 +296,31 @@ def paper_report(valve: Valve, m: dict[str, Any]) -> str:
 
 
 def cmd_paper(args: argparse.Namespace) -> int:
+    from .outputs import OutputFiles
     from .plots import plot_fig9, plot_fig10, plot_ramp
 
     valve = load_valve(args.valve)
     out = Path(args.out)
-    metrics, arrays = run_paper(valve, seed=args.seed)
-    plot_ramp(arrays["fig4"], metrics["fig4"], out / "fig4.png", f"Fig. 4: current ramp at 0 % ({valve.name})")
-    plot_ramp(
-        arrays["fig4_mid_stroke"],
-        metrics["fig4_mid_stroke"],
-        out / "fig4_mid_stroke.png",
-        f"Fig. 4 at mid-stroke ({valve.name})",
-    )
-    plot_fig9(arrays["fig9_10"], arrays["fig9_100"], out / "fig9.png")
-    plot_fig10(arrays["fig10_conventional"], arrays["fig10_proposed"], out / "fig10.png")
-    write_json(out / "metrics.json", metrics)
-    report = paper_report(valve, metrics)
-    try:
-        (out / "report.md").write_text(report)
-    except OSError as e:
-        raise EgrctlError(f"cannot write {out / 'report.md'}: {e.strerror}") from None
+    with OutputFiles() as files:
+        files.folder(out)
+        metrics, arrays = run_paper(valve, seed=args.seed)
+        plot_ramp(
+            arrays["fig4"], metrics["fig4"], files.path(out / "fig4.png"), f"Fig. 4: current ramp at 0 % ({valve.name})"
+        )
+        plot_ramp(
+            arrays["fig4_mid_stroke"],
+            metrics["fig4_mid_stroke"],
+            files.path(out / "fig4_mid_stroke.png"),
+            f"Fig. 4 at mid-stroke ({valve.name})",
+        )
+        plot_fig9(arrays["fig9_10"], arrays["fig9_100"], files.path(out / "fig9.png"))
+        plot_fig10(arrays["fig10_conventional"], arrays["fig10_proposed"], files.path(out / "fig10.png"))
+        write_json(files.path(out / "metrics.json"), metrics)
+        report = paper_report(valve, metrics)
+        try:
+            files.path(out / "report.md").write_text(report)
+        except OSError as e:
+            raise EgrctlError(f"cannot write {out / 'report.md'}: {e.strerror}") from None
     print(report)
     print(f"wrote {out}/metrics.json, report.md and figures")
     return 0
@@ -283,6 +343,7 @@ def register(sub: Any) -> None:
     _common(s)
     s.add_argument("--controller", default="proposed", help=f"one of {', '.join(CONTROLLERS)} (proposed)")
     s.add_argument("--setpoint", type=finite_float, default=None, help="target position in %%")
+    s.add_argument("--current", type=finite_float, default=None, help="current reference in A (--controller current)")
     s.add_argument("--steps", default=None, help="setpoint steps TIME:PCT[,TIME:PCT...] instead of --setpoint")
     s.add_argument("--from", dest="from_pct", type=finite_float, default=0.0, help="start position in %% (0)")
     s.add_argument("--duration", type=finite_float, default=2.0, help="simulated seconds (2)")

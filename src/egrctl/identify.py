@@ -21,7 +21,9 @@ Results (DESIGN section 6), all in A-eq (torque / kt):
 - coulomb_friction_A: Tc = F(w) - B*w (without the viscous part), the spring
   Coulomb part at the window removed.
 - static_friction_A.{opening,closing}: peak current of each standstill ramp at
-  breakaway minus the elastic spring at that position, averaged over positions.
+  breakaway minus the elastic spring at that position, averaged over positions;
+  static_friction_A.by_position.{opening,closing}.{position_pct,friction_A}: the
+  value of each ramp and the position of its breakaway.
 """
 
 from __future__ import annotations
@@ -314,12 +316,18 @@ def _static(log: dict[str, np.ndarray], cd: _Codes, sp: dict[str, Any]) -> dict[
 
 def analyse(log: dict[str, np.ndarray], points: np.ndarray = TABLE_POINTS, source: str = "<log>") -> dict[str, Any]:
     """The DESIGN section 6 keys from a bench log, plus the Calibration and plot data."""
-    for ch in ("speed_rpm", "phase"):
-        if ch not in log:
-            raise EgrctlError(
-                f"{source}: the identification needs channel {ch!r} "
-                "(the bench speed sensor and the firmware procedure step id)"
-            )
+    if "phase" not in log:
+        raise EgrctlError(
+            f"{source}: the identification needs channel 'phase' (the firmware's procedure step code "
+            "egrfw_ident_t.code): the log is segmented into the Stribeck, spring, viscous and static "
+            "procedures by it; map it with --channel-map phase=LOG_NAME"
+        )
+    if "speed_rpm" not in log:
+        raise EgrctlError(
+            f"{source}: the identification needs channel 'speed_rpm' (the bench speed sensor): the "
+            "friction and spring procedures select the steady passes and the sweep speeds by the measured "
+            "motor speed; map it with --channel-map speed_rpm=LOG_NAME"
+        )
     cd = _codes(log)
     present = set(np.unique(cd.phase).tolist())
     missing = [n for ph, n in ((PH_STRIBECK, "Stribeck sweep"), (PH_SPRING, "spring map"), (PH_VISCOUS, "100/300 rpm"), (PH_STATIC, "static friction")) if ph not in present]
@@ -350,7 +358,19 @@ def analyse(log: dict[str, np.ndarray], points: np.ndarray = TABLE_POINTS, sourc
     result = {
         "stribeck_velocity_rpm": cal.stribeck_velocity_rpm,
         "coulomb_friction_A": cal.coulomb_friction_A,
-        "static_friction_A": {"opening": cal.static_friction_opening_A, "closing": cal.static_friction_closing_A},
+        "static_friction_A": {
+            "opening": cal.static_friction_opening_A,
+            "closing": cal.static_friction_closing_A,
+            # per standstill ramp: the position of the breakaway and the static friction there
+            # (opening and closing ramps break away at different positions)
+            "by_position": {
+                d: {
+                    "position_pct": [round(float(p[0]), 3) for p in st["points"][d]],
+                    "friction_A": [float(p[2]) for p in st["points"][d]],
+                }
+                for d in ("opening", "closing")
+            },
+        },
         "viscous_gain_A_per_rpm": B,
         "spring_map": {
             "position_pct": pts.tolist(),

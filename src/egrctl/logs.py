@@ -2,26 +2,39 @@
 
 Channels (names as written by egrctl; map other names with a channel map):
 
-| channel        | unit | required | meaning                                             |
-|----------------|------|----------|-----------------------------------------------------|
-| `time_s`       | s    | yes      | sample time, strictly increasing                    |
-| `current_A`    | A    | yes      | measured armature current (signed, + = opening)     |
-| `position_pct` | %    | yes      | measured valve position, 0 closed .. 100 open       |
-| `duty`         | 1    | yes      | H-bridge duty, -1..1                                |
-| `vbat_V`       | V    | yes      | battery voltage                                     |
-| `speed_rpm`    | rpm  | no       | motor speed from the bench sensor                   |
-| `phase`        | -    | no       | procedure step id of the firmware (egrfw_ident_t.code: phase*10000 + step*10 + sub) |
+| channel        | unit | required                     | meaning                                             |
+|----------------|------|------------------------------|-----------------------------------------------------|
+| `time_s`       | s    | yes                          | sample time, strictly increasing                    |
+| `current_A`    | A    | yes                          | measured armature current (signed, + = opening)     |
+| `position_pct` | %    | yes                          | measured valve position, 0 closed .. 100 open       |
+| `duty`         | 1    | yes                          | H-bridge duty, -1..1                                |
+| `vbat_V`       | V    | yes                          | battery voltage                                     |
+| `speed_rpm`    | rpm  | required for identification  | motor speed from the bench speed sensor (selects the steady passes) |
+| `phase`        | -    | required for identification  | procedure step id of the firmware (egrfw_ident_t.code: phase*10000 + step*10 + sub); the procedures are segmented by it |
+
+`read_log` accepts a log without the last two (e.g. a controller run), but
+`egrctl identify` refuses it.
 
 In MDF4 files `time_s` may also be the master channel (the timestamps).
 A channel map (TOML file with `name = "log name"` lines, optionally under a
-`[channels]` table, or `name=log_name` pairs) renames channels of CANape/INCA
-logs onto these names.
+`[channels]` table, or `NAME=LOG_NAME` pairs separated by commas and/or
+whitespace) renames channels of CANape/INCA logs onto these names. Two of our
+channels can not read the same log column.
+
+Error messages locate a bad value as `line N` (1-based line of the CSV file,
+the header is line 1) or `sample N` (1-based sample of the MDF channel).
 """
 
 from __future__ import annotations
 
+import contextlib
+import gc
+import logging
 import math
-from collections.abc import Iterable
+import re
+import sys
+import warnings
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -54,8 +67,14 @@ MIN_SAMPLES = 100
 MIN_DURATION_S = 0.5
 
 
+CHANNEL_MAP_HELP = (
+    "channel map: a TOML file (`current_A = \"I_Mot\"` lines, optionally under [channels]) or "
+    "NAME=LOG_NAME pairs separated by commas and/or spaces, e.g. 'current_A=I_Mot,time_s=Zeit'"
+)
+
+
 def parse_channel_map(specs: Iterable[str] | None) -> dict[str, str]:
-    """`--channel-map` values: TOML files or `ours=theirs` pairs (comma separated allowed)."""
+    """`--channel-map` values: TOML files or `NAME=LOG_NAME` pairs separated by commas and/or whitespace."""
     out: dict[str, str] = {}
     for spec in specs or []:
         if "=" not in spec and (spec.endswith(".toml") or Path(spec).is_file()):
@@ -64,19 +83,22 @@ def parse_channel_map(specs: Iterable[str] | None) -> dict[str, str]:
                 doc = tomllib.loads(path.read_text())
             except FileNotFoundError:
                 raise EgrctlError(f"channel map file not found: {path}") from None
+            except (OSError, UnicodeDecodeError):
+                raise EgrctlError(f"{path}: cannot read the channel map file") from None
             except tomllib.TOMLDecodeError as e:
                 raise EgrctlError(f"{path}: not valid TOML: {e}") from None
             table = doc.get("channels", doc)
+            if not isinstance(table, dict):
+                raise EgrctlError(f"{path}: [channels] must be a table of NAME = \"LOG_NAME\" lines")
             pairs = [(k, v) for k, v in table.items()]
             if any(not isinstance(v, str) for _, v in pairs):
                 raise EgrctlError(f"{path}: channel map values must be strings (log channel names)")
         else:
             pairs = []
-            for item in spec.split(","):
-                if not item.strip():
-                    continue
+            # `a = b` is one pair; otherwise commas and whitespace separate the pairs
+            for item in re.sub(r"\s*=\s*", "=", spec).replace(",", " ").split():
                 if "=" not in item:
-                    raise EgrctlError(f"channel map entry {item!r} is not NAME=LOG_NAME")
+                    raise EgrctlError(f"channel map entry {item!r} is not NAME=LOG_NAME ({CHANNEL_MAP_HELP})")
                 k, v = item.split("=", 1)
                 pairs.append((k.strip(), v.strip()))
         for k, v in pairs:
@@ -88,46 +110,109 @@ def parse_channel_map(specs: Iterable[str] | None) -> dict[str, str]:
     return out
 
 
-def _read_csv(path: Path) -> dict[str, np.ndarray]:
+@contextlib.contextmanager
+def _quiet() -> Iterator[None]:
+    """No warnings, no asammdf log records and no 'Exception ignored in __del__' reports while a
+    log is read: a bad file must give one error line, not library noise."""
+    lg = logging.getLogger("asammdf")
+    old_disabled, old_hook = lg.disabled, sys.unraisablehook
+    lg.disabled = True
+    sys.unraisablehook = lambda _u: None
     try:
-        with path.open() as f:
-            header = f.readline()
-            if not header.strip():
-                raise EgrctlError(f"{path}: empty CSV file")
-            names = [h.strip().strip('"') for h in header.strip().split(",")]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            with np.errstate(all="ignore"):
+                yield
+    finally:
+        gc.collect()  # half-built asammdf objects report from __del__: let it happen while quiet
+        sys.unraisablehook = old_hook
+        lg.disabled = old_disabled
+
+
+def _first_bad_line(path: Path, rows: list[tuple[int, str]], names: list[str]) -> str:
+    """Where and why numpy could not read the CSV body (numpy's message is not for users)."""
+    for lineno, text in rows:
+        fields = text.split("#", 1)[0].split(",")
+        if len(fields) != len(names):
+            return f"{path}: line {lineno}: {len(fields)} values, but the header (line 1) names {len(names)} columns"
+        for name, field in zip(names, fields, strict=True):
             try:
-                data = np.loadtxt(f, delimiter=",", ndmin=2)
-            except ValueError as e:
-                raise EgrctlError(f"{path}: not a numeric CSV log: {str(e).splitlines()[0]}") from None
+                float(field)
+            except ValueError:
+                return f"{path}: line {lineno}: value {field.strip()!r} of column {name!r} is not a number"
+    return f"{path}: not a numeric CSV log"
+
+
+def _read_csv(path: Path) -> dict[str, np.ndarray]:
+    """The columns by header name, plus `__line__`: the 1-based file line of each sample."""
+    try:
+        text = path.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
         raise EgrctlError(f"log file not found: {path}") from None
+    except IsADirectoryError:
+        raise EgrctlError(f"{path}: is a folder, not a log file") from None
     except UnicodeDecodeError:
         raise EgrctlError(f"{path}: not a text CSV file") from None
-    if data.size == 0:
-        return {n: np.zeros(0) for n in names}
+    except OSError as e:
+        raise EgrctlError(f"cannot read log {path}: {e.strerror}") from None
+    lines = text.splitlines()
+    if not lines or not lines[0].strip():
+        raise EgrctlError(f"{path}: empty CSV file (line 1 must be the header)")
+    names = [h.strip().strip('"') for h in lines[0].strip().split(",")]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise EgrctlError(f"{path}: line 1: column {dup[0]!r} appears more than once in the header")
+    rows = [(i + 2, ln) for i, ln in enumerate(lines[1:]) if ln.split("#", 1)[0].strip()]
+    if not rows:
+        raise EgrctlError(f"{path}: has no data rows (only the header line); an identification needs at least {MIN_SAMPLES} samples")
+    with _quiet():
+        try:
+            data = np.loadtxt([ln for _, ln in rows], delimiter=",", ndmin=2, dtype=float)
+        except ValueError:
+            raise EgrctlError(_first_bad_line(path, rows, names)) from None
     if data.shape[1] != len(names):
-        raise EgrctlError(f"{path}: {data.shape[1]} columns but {len(names)} header names")
-    return {n: data[:, i] for i, n in enumerate(names)}
+        raise EgrctlError(_first_bad_line(path, rows, names))
+    out = {n: data[:, i] for i, n in enumerate(names)}
+    out["__line__"] = np.array([n for n, _ in rows], dtype=np.int64)
+    return out
 
 
 def _read_mdf(path: Path, wanted: Iterable[str]) -> dict[str, np.ndarray]:
-    from asammdf import MDF
-
     if not path.is_file():
-        raise EgrctlError(f"log file not found: {path}")
+        raise EgrctlError(f"log file not found: {path}" if not path.exists() else f"{path}: is a folder, not a log file")
     try:
-        mdf = MDF(str(path))
-    except Exception as e:  # noqa: BLE001 - asammdf raises many types
-        raise EgrctlError(f"{path}: not a readable MDF file: {type(e).__name__}") from None
+        with path.open("rb") as f:
+            magic = f.read(8)
+    except OSError as e:
+        raise EgrctlError(f"cannot read log {path}: {e.strerror}") from None
+    if not magic.startswith(b"MDF"):
+        raise EgrctlError(f"{path}: not an MDF4 file (no MDF header; export the log as .mf4 or .csv)")
     sigs: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-    try:
-        names = set(mdf.channels_db)
-        for name in wanted:
-            if name in names:
-                sig = mdf.get(name)
-                sigs[name] = (np.asarray(sig.samples, dtype=float), np.asarray(sig.timestamps, dtype=float))
-    finally:
-        mdf.close()
+    with _quiet():
+        from asammdf import MDF
+
+        # the errors are raised after the except blocks: the asammdf exception (and the
+        # half-built object its traceback holds) must be gone before _quiet() ends
+        error = None
+        try:
+            mdf = MDF(str(path))
+        except Exception:  # noqa: BLE001 - asammdf raises many types for a bad file
+            error = f"{path}: not a readable MDF4 file (truncated or corrupt)"
+        if error is None:
+            try:
+                names = set(mdf.channels_db)
+                for name in wanted:
+                    if name in names:
+                        sig = mdf.get(name)
+                        sigs[name] = (np.asarray(sig.samples, dtype=float), np.asarray(sig.timestamps, dtype=float))
+            except Exception:  # noqa: BLE001
+                error = f"{path}: the MDF4 file has unreadable channel data (truncated or corrupt)"
+            finally:
+                with contextlib.suppress(Exception):
+                    mdf.close()
+            del mdf
+        if error is not None:
+            raise EgrctlError(error)
     return _common_time_base(sigs, list(wanted))
 
 
@@ -161,6 +246,15 @@ def read_log(
     path = Path(path)
     cmap = dict(channel_map or {})
     src = {c: cmap.get(c, c) for c in CHANNELS}
+    for i, a in enumerate(CHANNELS):
+        for b in CHANNELS[i + 1 :]:
+            if src[a] == src[b]:
+                pair = sorted((a, b), key=lambda c: c not in cmap)  # the mapped one first
+                note = "" if pair[1] in cmap else f"; {pair[1]!r} is not mapped, so it reads its own name"
+                raise EgrctlError(
+                    f"channel map: {pair[0]!r} and {pair[1]!r} both read log column {src[a]!r}{note}; "
+                    "each channel needs its own column"
+                )
     suffix = path.suffix.lower()
     if suffix in (".mf4", ".mdf", ".dat"):
         raw = _read_mdf(path, [src[c] for c in CHANNELS])
@@ -180,11 +274,19 @@ def read_log(
                 raise EgrctlError(f"{path}: missing channel {c!r}{hint}; channels in the log: {have}")
             continue
         log[c] = np.asarray(raw[name], dtype=float).ravel()
-    validate_log(log, str(path), i_max_A)
+    validate_log(log, str(path), i_max_A, lines=raw.get("__line__"))
     return log
 
 
-def validate_log(log: dict[str, np.ndarray], where: str, i_max_A: float | None = None) -> None:
+def validate_log(
+    log: dict[str, np.ndarray], where: str, i_max_A: float | None = None, lines: np.ndarray | None = None
+) -> None:
+    """Checks of a log; `lines` (CSV) are the 1-based file lines of the samples, else the
+    location is given as the 1-based sample number."""
+
+    def at(k: int) -> str:
+        return f"line {int(lines[k])}" if lines is not None and k < lines.size else f"sample {k + 1}"
+
     n = log["time_s"].size
     for c, a in log.items():
         if a.size != n:
@@ -193,7 +295,7 @@ def validate_log(log: dict[str, np.ndarray], where: str, i_max_A: float | None =
         bad = np.flatnonzero(~np.isfinite(a))
         if bad.size:
             raise EgrctlError(
-                f"{where}: channel {c!r} has NaN or infinite values ({bad.size} samples, first at sample {bad[0]})"
+                f"{where}: {at(int(bad[0]))}: channel {c!r} has NaN or infinite values ({bad.size} samples in all)"
             )
     t = log["time_s"]
     if n < MIN_SAMPLES or (t[-1] - t[0]) < MIN_DURATION_S:
@@ -207,7 +309,7 @@ def validate_log(log: dict[str, np.ndarray], where: str, i_max_A: float | None =
     if bad.size:
         k = int(bad[0]) + 1
         raise EgrctlError(
-            f"{where}: time_s is not strictly increasing at sample {k} ({t[k - 1]:.6g} s -> {t[k]:.6g} s)"
+            f"{where}: {at(k)}: time_s is not strictly increasing ({t[k - 1]:.6g} s -> {t[k]:.6g} s)"
         )
     if i_max_A is not None and math.isfinite(i_max_A):
         peak = float(np.max(np.abs(log["current_A"])))

@@ -4,7 +4,8 @@ All on the true plant position, in % of stroke, for one step at t0 that holds
 until t1 (the end of the run or the next step):
 
 - final_pct: mean over the last 0.1 s; steady_error_pct = final_pct - setpoint;
-- pp_last_1s_pct: peak-to-peak over the last 1 s (pp_window_s); hunting when > 0.2 %;
+- pp_last_1s_pct: peak-to-peak over the last 1 s; hunting when > 0.2 %; a hold
+  shorter than 2 s is judged on its second half (pp_window_s says which);
 - settling_time_s: from t0 until the position stays inside +-band_pct to the end
   (null if it never does, or if hunting); the band used is settling_band_pct;
 - overshoot_pct: largest excursion past the setpoint in the step direction;
@@ -45,11 +46,16 @@ def step_metrics(
     band_pct: float,
     pp_window_s: float = PP_WINDOW_S,
 ) -> dict[str, float | bool | None]:
+    requested_window_s = pp_window_s
+    pp_key_1s = pp_window_s == PP_WINDOW_S
     sel = (t >= seg.t0) & (t < seg.t1)
     ts, x, st = t[sel], position_pct[sel], stuck[sel].astype(int)
     if ts.size < 2:
         raise ValueError("segment has fewer than two samples")
     end = ts[-1]
+    # a hold shorter than twice the window is judged on its second half only:
+    # the move itself is not oscillation
+    pp_window_s = min(pp_window_s, 0.5 * (end - seg.t0))
     last_final = ts >= end - FINAL_WINDOW_S
     last_pp = ts >= end - pp_window_s
     final = float(np.mean(x[last_final]))
@@ -75,11 +81,12 @@ def step_metrics(
         rest = None  # still moving at the end
     else:
         rest = float(ts[moving[-1] + 1] - seg.t0)
-    window = min(pp_window_s, end - ts[0]) or 1.0
+    window = pp_window_s or 1.0
     return {
         "final_pct": final,
         "steady_error_pct": final - seg.setpoint_pct,
-        "pp_last_1s_pct" if pp_window_s == PP_WINDOW_S else f"pp_last_{pp_window_s:g}s_pct": pp,
+        "pp_last_1s_pct" if pp_key_1s else f"pp_last_{requested_window_s:g}s_pct": pp,
+        "pp_window_s": pp_window_s,
         "hunting": bool(hunting),
         "settling_time_s": settling,
         "settling_band_pct": band_pct,
@@ -105,13 +112,13 @@ def segments_from_setpoint(t: np.ndarray, setpoint: np.ndarray, start_pct: float
 
 
 # ---- issue 5: the staircase targets of the precision controller -------------
-TARGET_PP_WINDOW_S = 0.3      # hunting is judged on the last 0.3 s of each 1 s hold
-TARGET_PP_PCT = 0.2           # pp <= 0.2 %
-TARGET_ERROR_PCT = 0.25       # |steady error| <= 0.25 %
-TARGET_BAND_PCT = 0.25        # settling into +-0.25 %
+TARGET_PP_WINDOW_S = 0.3  # hunting is judged on the last 0.3 s of each 1 s hold
+TARGET_PP_PCT = 0.2  # pp <= 0.2 %
+TARGET_ERROR_PCT = 0.25  # |steady error| <= 0.25 %
+TARGET_BAND_PCT = 0.25  # settling into +-0.25 %
 TARGET_SMALL_STEP_PCT = 10.0  # steps up to this settle within TARGET_SMALL_SETTLE_S
 TARGET_SMALL_SETTLE_S = 0.100
-TARGET_BOUND_FACTOR = 1.3     # larger steps: within 1.3x the time-optimal bound
+TARGET_BOUND_FACTOR = 1.3  # larger steps: within 1.3x the time-optimal bound
 TARGET_OVERSHOOT_PCT = 1.0
 
 

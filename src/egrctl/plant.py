@@ -169,19 +169,23 @@ def current_ramp(
     return out
 
 
+BREAKAWAY_SPEED_RPM = 5.0  # far above LuGre pre-sliding, far below the jump after breakaway
+
+
 def breakaway(ramp: dict[str, np.ndarray], valve: Valve) -> dict[str, float]:
     """Breakaway from a standstill ramp: the raw peak current and the static friction.
 
-    The static friction is the peak minus the elastic spring torque at that
-    position, in A-eq, as in the paper's procedure.
+    Breakaway is the first time the motor exceeds 5 rpm (Karnopp: the first
+    slip; LuGre: past pre-sliding). The static friction is the peak current up
+    to then minus the elastic spring torque at that position, in A-eq, as in
+    the paper's procedure.
     """
-    moved = np.flatnonzero(ramp["stuck"] == 0)
-    if moved.size == 0:
+    fast = np.flatnonzero(np.abs(ramp["speed_rpm"]) > BREAKAWAY_SPEED_RPM)
+    if fast.size == 0:
         raise EgrctlError("the valve never broke away during the ramp")
-    k0 = int(moved[0])
+    k0 = int(fast[0])
     sign = 1.0 if ramp["current_ref_A"][-1] >= ramp["current_ref_A"][0] else -1.0
-    window = slice(0, min(len(ramp["t"]), k0 + int(0.02 / PERIOD_S)))
-    seg = ramp["current_A"][window] * sign
+    seg = ramp["current_A"][: k0 + 1] * sign
     kp = int(np.argmax(seg))
     kt = valve.params["kt_Nm_per_A"]
     model = c_model(valve)
@@ -190,7 +194,7 @@ def breakaway(ramp: dict[str, np.ndarray], valve: Valve) -> dict[str, float]:
     return {
         "breakaway_current_A": peak,
         "static_friction_A": sign * (peak - spring_A),
-        "breakaway_time_s": float(ramp["t"][k0]),
+        "breakaway_time_s": float(ramp["t"][kp]),
         "breakaway_position_pct": float(ramp["position_pct"][kp]),
     }
 

@@ -31,12 +31,17 @@ def plot_ramp(ramp: dict[str, np.ndarray], res: dict[str, float], path: Path, ti
     ax[0].plot(t, ramp["current_meas_A"], color="tab:green", lw=0.5, alpha=0.6, label="measured")
     ax[0].plot(t, ramp["current_A"], color="darkgreen", lw=1.2, label="true")
     ax[0].axhline(res["breakaway_current_A"], color="k", ls=":", lw=0.8)
-    ax[0].annotate(
-        f"peak {res['breakaway_current_A']:.2f} A\nstatic friction {res['static_friction_A']:.2f} A-eq",
-        (res["breakaway_time_s"], res["breakaway_current_A"]),
-        xytext=(-150, -30),
-        textcoords="offset points",
-        arrowprops={"arrowstyle": "->"},
+    ax[0].plot([res["breakaway_time_s"]], [res["breakaway_current_A"]], "ko", ms=4)
+    ax[0].text(
+        0.98,
+        0.05,
+        f"breakaway peak {res['breakaway_current_A']:.2f} A at {res['breakaway_time_s']:.3f} s\n"
+        f"static friction (peak - spring) {res['static_friction_A']:.2f} A-eq",
+        transform=ax[0].transAxes,
+        ha="right",
+        va="bottom",
+        fontsize=9,
+        bbox={"boxstyle": "round", "fc": "white", "ec": "0.7"},
     )
     ax[0].set_ylabel("current [A]")
     ax[0].legend(loc="upper left")
@@ -54,10 +59,10 @@ def plot_ramp(ramp: dict[str, np.ndarray], res: dict[str, float], path: Path, ti
 
 def _response_axes(ax: np.ndarray, a: dict[str, np.ndarray], label: str, color: str) -> None:
     t = a["t"]
-    ax[0].plot(t, a["position_pct"], color=color, lw=1.2, label=f"{label}: position")
-    ax[0].plot(t, a["setpoint_pct"], color="k", ls="--", lw=0.8)
-    ax[1].plot(t, a["current_meas_A"], color=color, lw=0.4, alpha=0.5)
-    ax[1].plot(t, a["current_ref_A"], color=color, lw=1.0, label=f"{label}: current reference")
+    ax[0].plot(t, a["position_pct"], color=color, lw=1.2, label=f"{label}: position (true)")
+    ax[0].plot(t, a["setpoint_pct"], color="k", ls="--", lw=0.8, label="setpoint")
+    ax[1].plot(t, a["current_meas_A"], color=color, lw=0.7, alpha=0.75, label="measured current")
+    ax[1].plot(t, a["current_ref_A"], color="k", lw=0.9, ls="--", label="current reference")
 
 
 def _finish(fig: plt.Figure, ax: np.ndarray, title: str) -> None:
@@ -74,15 +79,15 @@ def _finish(fig: plt.Figure, ax: np.ndarray, title: str) -> None:
 def plot_response(a: dict[str, np.ndarray], path: Path, title: str, metrics: dict | None = None) -> Path:
     """Position and setpoint, current reference and measurement, speed."""
     fig, ax = plt.subplots(3, 1, figsize=(9, 7.5), sharex=True)
-    _response_axes(ax, a, "true", "tab:blue")
-    ax[0].plot(a["t"], a["position_meas_pct"], color="tab:orange", lw=0.6, alpha=0.8, label="measured")
+    _response_axes(ax, a, "valve", "tab:blue")
+    ax[0].plot(a["t"], a["position_meas_pct"], color="tab:orange", lw=0.6, alpha=0.8, label="position (sensor)")
     ax[2].plot(a["t"], a["speed_rpm"], color="purple", lw=0.8, label="motor speed")
     ax[2].set_ylabel("speed [rpm]")
     if metrics:
         st = metrics.get("settling_time_s")
         ax[0].set_title(
             f"final {metrics['final_pct']:.2f} %, pp(1 s) {metrics['pp_last_1s_pct']:.2f} %, "
-            f"settling {'-' if st is None else f'{st:.3f} s'}",
+            f"settling {'never' if st is None else f'{st:.3f} s'}",
             fontsize=9,
         )
     _finish(fig, ax, title)

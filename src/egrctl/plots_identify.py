@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -11,11 +12,41 @@ from .identify import PH_STATIC, SUB_BRAKE, SUB_RAMP_OPEN, _codes
 from .plots import _save, plt
 
 
-def plot_identification(an: dict[str, Any], log: dict[str, np.ndarray], out: Path, title: str) -> list[Path]:
+def _log_speed_axis(ax: Any, lo: float, hi: float) -> None:
+    """Log speed axis with a few plain labels (1-2-5 steps) and unlabelled minor ticks: the default
+    labels every minor tick of a range under a decade, and they run into each other."""
+    from matplotlib.ticker import FixedLocator, NullFormatter, ScalarFormatter
+
+    ax.set_xscale("log")
+    ticks = [m * 10.0**e for e in range(-1, 5) for m in (1, 2, 5) if lo <= m * 10.0**e <= hi]
+    if len(ticks) < 2:
+        ticks = [lo, hi]
+    ax.xaxis.set_major_locator(FixedLocator(ticks))
+    fmt = ScalarFormatter()
+    fmt.set_scientific(False)
+    ax.xaxis.set_major_formatter(fmt)
+    ax.xaxis.set_minor_formatter(NullFormatter())
+
+
+def plot_identification(
+    an: dict[str, Any],
+    log: dict[str, np.ndarray],
+    out: Path,
+    title: str,
+    path_for: Callable[[Path], Path] | None = None,
+) -> list[Path]:
+    """The three figures into folder `out`; `path_for(final)` gives the path to write each
+    one to (OutputFiles.path for all-or-nothing output). Returns the final paths."""
     out = Path(out)
+    where = path_for or (lambda p: p)
+    paths = []
+
+    def save(fig: Any, name: str) -> None:
+        _save(fig, where(out / name))
+        paths.append(out / name)
+
     r = an["result"]
     sp = an["spring"]
-    paths = []
 
     # Fig. 2: spring torque per direction
     fig, ax = plt.subplots(figsize=(8, 5))
@@ -34,7 +65,7 @@ def plot_identification(an: dict[str, Any], log: dict[str, np.ndarray], out: Pat
     ax.set_title(f"{title}: spring torque (Fig. 2), passes at {r['details']['spring_speed_rpm']:.1f} rpm")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    paths.append(_save(fig, out / "fig2_spring.png"))
+    save(fig, "fig2_spring.png")
 
     # Fig. 3: friction per position and direction, and the Stribeck sweep
     st = an["static"]["points"]
@@ -55,13 +86,16 @@ def plot_identification(an: dict[str, Any], log: dict[str, np.ndarray], out: Pat
         g = np.linspace(w.min(), w.max(), 500)
         ax[1].plot(g, c + b * g + amp * np.exp(-((g / ws) ** 2)), "-", lw=1, label="Stribeck curve (11) fit")
     ax[1].axvline(r["stribeck_velocity_rpm"], color="k", ls=":", label=f"Stribeck velocity {r['stribeck_velocity_rpm']:.1f} rpm")
-    ax[1].set_xscale("log")
+    lo = float(min(w.min(), r["stribeck_velocity_rpm"]))
+    hi = float(max(w.max(), r["stribeck_velocity_rpm"]))
+    ax[1].set_xlim(lo / 1.15, hi * 1.15)
+    _log_speed_axis(ax[1], lo / 1.15, hi * 1.15)
     ax[1].set_xlabel("motor speed [rpm]")
     ax[1].set_ylabel("friction current [A]")
     ax[1].set_title("speed sweep")
     ax[1].grid(alpha=0.3)
     ax[1].legend(fontsize=8)
-    paths.append(_save(fig, out / "fig3_friction.png"))
+    save(fig, "fig3_friction.png")
 
     # Fig. 4: one standstill ramp (the first opening ramp)
     cd = _codes(log)
@@ -83,5 +117,5 @@ def plot_identification(an: dict[str, Any], log: dict[str, np.ndarray], out: Pat
         ax[0].set_title(f"{title}: current ramps at {p0[0]:.0f} % (Fig. 4), opening peak {p0[1]:.2f} A, static friction {p0[2]:.2f} A-eq")
         for a in ax:
             a.grid(alpha=0.3)
-        paths.append(_save(fig, out / "fig4_breakaway.png"))
+        save(fig, "fig4_breakaway.png")
     return paths

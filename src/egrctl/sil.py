@@ -37,6 +37,9 @@ def setpoint_array(setpoint: Any, n: int) -> np.ndarray:
         if any(not math.isfinite(x) or x < 0 for x in times) or times != sorted(times):
             raise EgrctlError("setpoint step times must be finite, >= 0 and increasing")
         t = np.arange(n) * PERIOD_S
+        late = [x for x in times if x > t[-1]]
+        if late:
+            raise EgrctlError(f"setpoint step at {late[0]:g} s is after the end of the run ({n * PERIOD_S:g} s)")
         arr = np.full(n, float(steps[0][1]))
         for t_s, pct in steps:
             arr[t >= t_s - 1e-12] = float(pct)
@@ -48,8 +51,9 @@ def setpoint_array(setpoint: Any, n: int) -> np.ndarray:
         )
     if not np.all(np.isfinite(arr)):
         raise EgrctlError("setpoint contains NaN or infinite values")
-    if np.any((arr < 0) | (arr > 100)):
-        raise EgrctlError(f"setpoint must be within 0..100 %, got {arr.min():g}..{arr.max():g}")
+    bad = arr[(arr < 0) | (arr > 100)]
+    if bad.size:
+        raise EgrctlError(f"setpoint must be within 0..100 %, got {bad[0]:g} %")
     return arr
 
 
@@ -91,7 +95,7 @@ def simulate(
     sp = setpoint_array(setpoint, n)
     start = _check_position(from_pct)
     cfg = firmware_config(valve, controller, calibration, options)
-    ctrl = new_controller(cfg)
+    ctrl = new_controller(cfg, options)
     model = c_model(valve, substeps)
     state = c_state(model, start, seed)
     if not isinstance(record_every, (int, np.integer)) or record_every < 1:

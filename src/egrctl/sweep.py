@@ -28,8 +28,14 @@ import tomllib
 from .calibration import Calibration, from_valve
 from .errors import EgrctlError
 from .metrics import TARGET_PP_PCT
-from .scenario import run_staircase, staircase_bounds
-from .tuning import CONTROLLERS, CURRENT_LOOP_BANDWIDTH_HZ, precision_lag_s
+from .scenario import STAIRCASE, run_staircase, staircase_bounds
+from .tuning import (
+    BLOCK_CONTROLLER,
+    CONTROLLERS,
+    CURRENT_LOOP_BANDWIDTH_HZ,
+    precision_inertia_A,
+    precision_lag_s,
+)
 from .valve import FIELDS, Valve
 
 POSITION_CONTROLLERS = ("conventional", "proposed", "precision")
@@ -111,8 +117,32 @@ def nominal_firmware_options(nominal: Valve) -> dict[str, float]:
         "current_loop.kp_V_per_A": p["L_H"] * wc,
         "current_loop.ki_V_per_As": p["R_ohm"] * wc,
         "precision.L_H": p["L_H"],
+        "precision.R_ohm": p["R_ohm"],
+        "precision.jk_A_per_pct_s2": precision_inertia_A(nominal),
         "precision.lag_s": precision_lag_s(p["pos_lag_s"], 0.5e-3),
     }
+
+
+def breakaway_margin_Nm(valve: Valve, levels: tuple[float, ...] = STAIRCASE) -> float:
+    """Largest shortfall of the motor torque at the current limit against the opening
+    breakaway torque, spring(x) + Ts + Tcol*sin(phi(x)), over the staircase holds (N m).
+
+    > 0: at some hold the valve cannot be broken away in the opening direction at i_max, so
+    a stop short of that target (or an overshoot below it) cannot be corrected by any
+    controller. Such variants are physically infeasible for the staircase; they count as
+    failures in the pass rate, and the summary also gives the pass rate among the others.
+    """
+    from ._native import lib
+    from .plant import c_model
+
+    p = valve.params
+    m = c_model(valve)
+    worst = -math.inf
+    for x in levels:
+        th = lib.egr_plant_theta_from_pct(m, float(x))
+        need = lib.egr_plant_spring_elastic_Nm(m, th) + p["Ts_Nm"] + lib.egr_plant_spring_coulomb_Nm(m, th)
+        worst = max(worst, need - p["i_max_A"] * p["kt_Nm_per_A"])
+    return float(worst)
 
 
 def identify_variant(variant: Valve, seed: int) -> Calibration:
@@ -160,9 +190,13 @@ def run_variant(
             ident = f"identification failed ({e}); nominal calibration used"
     opts = nominal_firmware_options(nominal)  # R, L and the sensor lag are not identified
     opts.update(options or {})
-    out = {"index": index, "params": params, "calibration": ident, "controllers": {}}
+    margin = breakaway_margin_Nm(variant)
+    out = {"index": index, "params": params, "calibration": ident, "breakaway_shortfall_Nm": margin,
+           "feasible": margin <= 0.0, "controllers": {}}
     for c in controllers:
-        res = run_staircase(variant, c, calibration=cal, options=opts, seed=index, bounds=bounds)
+        # each controller gets the options of the shared blocks and of its own block only
+        mine = {k: v for k, v in opts.items() if BLOCK_CONTROLLER.get(k.split(".")[0], c) == c}
+        res = run_staircase(variant, c, calibration=cal, options=mine, seed=index, bounds=bounds)
         out["controllers"][c] = _compact(res)
     return out
 
@@ -190,9 +224,12 @@ def summarize(results: list[dict[str, Any]], controllers: tuple[str, ...]) -> di
         holds = sum(len(r["pp_pct"]) for r in rs)
         hunting_holds = sum(1 for r in rs for pp in r["pp_pct"] if pp > TARGET_PP_PCT)
         hunting_variants = sum(1 for r in rs if any(pp > TARGET_PP_PCT for pp in r["pp_pct"]))
+        feas = [r["controllers"][c] for r in results if r.get("feasible", True)]
         summary[c] = {
             "n": n,
             "pass_rate": sum(r["pass"] for r in rs) / n if n else None,
+            "n_infeasible": n - len(feas),
+            "pass_rate_feasible": sum(r["pass"] for r in feas) / len(feas) if feas else None,
             "worst_abs_error_pct": _pcts(errs),
             "settling_time_s": _pcts(settle),
             "settling_over_limit": _pcts([x for x in ratio if math.isfinite(x)]),

@@ -52,12 +52,28 @@ def _fields(ctype: Any, prefix: str = "") -> dict[str, Any]:
 CONFIG_FIELDS = _fields(ffi.typeof("egrfw_ctrl_cfg_t"))
 
 
-def set_override(cfg: Any, dotted: str, value: float) -> None:
+# firmware config blocks that belong to one controller only
+BLOCK_CONTROLLER = {"cascade": "conventional", "proposed": "proposed", "precision": "precision"}
+INT_RANGE = {"uint8_t": 255, "uint16_t": 65535, "uint32_t": 2**32 - 1}
+
+
+def options_of(controller: str) -> list[str]:
+    """The --set option names that apply to a controller."""
+    return [k for k in CONFIG_FIELDS if BLOCK_CONTROLLER.get(k.split(".")[0], controller) == controller]
+
+
+def set_override(cfg: Any, dotted: str, value: float, controller: str | None = None) -> None:
     t = CONFIG_FIELDS.get(dotted)
     if t is None:
-        close = [k for k in CONFIG_FIELDS if dotted.split(".")[-1] in k]
-        hint = f"; did you mean {', '.join(close[:3])}" if close else ""
+        block = dotted.split(".")[0]
+        near = [k for k in CONFIG_FIELDS if k.startswith(block + ".")] or [
+            k for k in CONFIG_FIELDS if dotted.split(".")[-1] in k
+        ]
+        hint = f" (options of {block}: {', '.join(near[:12])}{', ...' if len(near) > 12 else ''})" if near else ""
         raise EgrctlError(f"unknown controller option '{dotted}'{hint}")
+    owner = BLOCK_CONTROLLER.get(dotted.split(".")[0])
+    if controller is not None and owner is not None and owner != controller:
+        raise EgrctlError(f"controller option {dotted} belongs to the {owner} controller, not {controller}")
     if not math.isfinite(value):
         raise EgrctlError(f"controller option {dotted} must be finite, got {value!r}")
     obj = cfg
@@ -67,8 +83,9 @@ def set_override(cfg: Any, dotted: str, value: float) -> None:
     if t.cname in ("float", "double"):
         setattr(obj, parts[-1], float(value))
     else:
-        if not float(value).is_integer() or value < 0:
-            raise EgrctlError(f"controller option {dotted} must be a non-negative whole number, got {value!r}")
+        top = INT_RANGE.get(t.cname, 2**31 - 1)
+        if not float(value).is_integer() or not 0 <= value <= top:
+            raise EgrctlError(f"controller option {dotted} must be a whole number in [0, {top}], got {value:g}")
         setattr(obj, parts[-1], int(value))
 
 
@@ -101,7 +118,7 @@ def firmware_config(
     if cfg.proposed.ff_mode == lib.EGRFW_FF_OFF:
         cfg.proposed.ff_mode = lib.EGRFW_FF_SINGLE  # the paper: one spring curve, measured opening
     for k, v in (overrides or {}).items():
-        set_override(cfg, k, v)
+        set_override(cfg, k, v, controller)
     return cfg
 
 
@@ -116,10 +133,39 @@ def kinematic_gain(valve: Valve, points: np.ndarray | None = None) -> tuple[np.n
     return x, g / np.max(g)
 
 
+PRECISION_LAG_MARGIN_S = 0.5e-3
+
+
+def precision_inertia_A(valve: Valve) -> float:
+    """Inertia in the precision block's units: A of motor current per %/s^2 of valve
+    acceleration where the crank gain is largest (J / (kt * max d%/dtheta)), from the valve
+    file (in mode (a) of the sweep: the nominal valve's). An online estimate from the first
+    acceleration was tried: the commanded current is not the delivered one during that
+    acceleration (current-loop lag, back-EMF at the voltage limit) and the timing is
+    quantised to the 2 kHz task, so it was worse than the nominal value (55 % -> <= 40 %
+    pass on the 100-variant sweep)."""
+    p = valve.params
+    return float(p["J_kgm2"] / (p["kt_Nm_per_A"] * _max_crank_gain(valve)))
+
+
+def _max_crank_gain(valve: Valve) -> float:
+    """max d(position %)/d(motor angle), %/rad."""
+    from .plant import c_model
+
+    x = np.linspace(0.0, 100.0, 101)
+    m = c_model(valve)
+    th = np.array([lib.egr_plant_theta_from_pct(m, float(v)) for v in x])
+    return float(np.max(np.gradient(x, th)))
+
+
 def precision_lag_s(sensor_lag_s: float, ts_s: float) -> float:
     """Delay the precision block compensates: the sensor lag plus half a position-task period
-    (the sample is on average that old when the current acts on it)."""
-    return float(sensor_lag_s) + 0.5 * float(ts_s)
+    (the sample is on average that old when the current acts on it) plus a robustness margin
+    of PRECISION_LAG_MARGIN_S. The production lag spreads 0.5-2 ms; under-compensating it makes
+    the approach overshoot and reverse (limit cycles on heavy or slow-sensor valves), while
+    over-compensating only brakes a little early, so the block assumes the slower end.
+    Measured on the 500-variant mode (a) sweep (seed 0): 18 % -> 33 % pass, with v_filt 0.8."""
+    return float(sensor_lag_s) + 0.5 * float(ts_s) + PRECISION_LAG_MARGIN_S
 
 
 def _precision_config(pc: Any, valve: Valve, cal: Calibration) -> None:
@@ -135,11 +181,13 @@ def _precision_config(pc: Any, valve: Valve, cal: Calibration) -> None:
     pc.brk_close_A = cal.static_friction_closing_A
     pc.coulomb_A = cal.coulomb_friction_A
     pc.L_H = p["L_H"]
+    pc.jk_A_per_pct_s2 = precision_inertia_A(valve)
+    pc.R_ohm = p["R_ohm"]
     pc.lag_s = precision_lag_s(p["pos_lag_s"], pc.ts_s)
     pc.fast_ts_s = PERIOD_S
 
 
-def new_controller(cfg: Any) -> Any:
+def new_controller(cfg: Any, overrides: dict[str, float] | None = None) -> Any:
     c = ffi.new("egrfw_ctrl_t *")
     rc = lib.egrfw_ctrl_init(c, cfg)
     if rc != lib.EGRFW_OK:
@@ -152,5 +200,7 @@ def new_controller(cfg: Any) -> Any:
             lib.EGRFW_ERR_MODE: "the controller mode is not available",
             lib.EGRFW_ERR_PRECISION: "precision-controller settings are invalid",
         }
-        raise EgrctlError(f"firmware rejected the configuration: {reasons.get(rc, f'error {rc}')}")
+        yours = ", ".join(f"{k}={v:g}" for k, v in (overrides or {}).items())
+        hint = f" (options given: {yours})" if yours else ""
+        raise EgrctlError(f"firmware rejected the configuration: {reasons.get(rc, f'error {rc}')}{hint}")
     return c

@@ -28,6 +28,7 @@ class Field:
     lo_open: bool = False  # lo excluded
     integer: bool = False
     help: str = ""
+    default: float | None = None  # optional key when set
 
     def range_text(self) -> str:
         left = "(" if self.lo_open else "["
@@ -49,8 +50,8 @@ SCHEMA: tuple[Field, ...] = (
     Field("friction", "Tc_Nm", 0.0, 100.0, help="Coulomb friction"),
     Field("friction", "ws_rpm", 0.0, 1e4, True, help="Stribeck speed scale in (11)"),
     Field("friction", "B_Nm_s_per_rad", 0.0, 10.0, help="viscous friction"),
-    Field("friction", "lugre_sigma0_Nm_per_rad", 0.0, 1e7, True, help="LuGre bristle stiffness"),
-    Field("friction", "lugre_sigma1_Nm_s_per_rad", 0.0, 1e4, help="LuGre bristle damping"),
+    Field("friction", "lugre_sigma0_Nm_per_rad", 0.0, 1e7, True, help="LuGre bristle stiffness", default=1e5),
+    Field("friction", "lugre_sigma1_Nm_s_per_rad", 0.0, 1e4, help="LuGre bristle damping", default=3.0),
     Field("spring", "spring_stiffness_N_per_mm", 0.0, 1e4, help="return spring rate"),
     Field("spring", "spring_preload_mm", 0.0, 1e3, help="spring preload x0"),
     Field("spring", "spring_coulomb_Nm", 0.0, 100.0, help="spring Coulomb part (9)"),
@@ -107,7 +108,7 @@ def validate(valve: Valve) -> None:
     """Raise EgrctlError naming the first bad field and its valid range."""
     p = valve.params
     for f in SCHEMA:
-        v = p.get(f.key)
+        v = p.get(f.key, f.default)
         if v is None:
             raise EgrctlError(f"{valve.source}: missing field {_where(f)} ({f.help}, valid {f.range_text()})")
         if isinstance(v, bool) or not isinstance(v, (int, float)):
@@ -166,6 +167,9 @@ def parse_valve(doc: dict[str, Any], source: str) -> Valve:
     name = doc.get("name", Path(source).stem)
     if not isinstance(name, str):
         raise EgrctlError(f"{source}: name must be a string")
+    for f in SCHEMA:
+        if f.key not in params and f.default is not None:
+            params[f.key] = f.default
     valve = Valve(name, params, model, source)
     validate(valve)
     valve.params = {k: float(v) for k, v in params.items()}

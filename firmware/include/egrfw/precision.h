@@ -5,10 +5,14 @@
  * Coulomb friction in A-eq). No speed sensor.
  *
  * Structure (phase in egrfw_precision_t.phase):
- *  - MOVE  (|e| > e_move_pct): time-optimal-ish approach. A speed reference
- *          v_ref = sgn(e) min(v_max, sqrt(2 a_brake |e|)) (the braking
- *          parabola) is tracked by a P speed law on the estimated speed, with
- *          the directional spring feed-forward and Coulomb compensation. While
+ *  - MOVE  (|e| > e_move_pct): time-optimal-ish approach. A speed reference on the
+ *          braking parabola v_ref^2 = 2 ab (|e| + a_far_gain max(|e| - e_knee_pct, 0)),
+ *          |v_ref| <= v_max (ab = a_brake * kin(target); steeper far from the target, gentle
+ *          over the last e_knee_pct) is tracked by a P speed law on the estimated speed,
+ *          with the directional spring feed-forward and Coulomb compensation. When the
+ *          valve runs faster than the parabola, the deceleration it asks for is fed forward
+ *          through the calibrated inertia (jk * ab / kin(x)), blended in over the first 20 %
+ *          of excess speed (the P law alone brakes too late on heavy valves). While
  *          the valve is stuck the current is preloaded to the calibrated
  *          breakaway (friction-aware start), ramped up at brk_ramp_A_per_s while
  *          it stays stuck; the preload is dropped as soon as the position
@@ -16,22 +20,24 @@
  *          (online adaptation as the valve ages or warms).
  *          Speed estimate: filtered two-sample difference of the measured
  *          position; the sensor lag is compensated, x_est = y + lag*v_hat
- *          (exact for a first-order lag). The braking deceleration is scaled
+ *          (exact for a first-order lag; lag_s is set to the slow end of the production
+ *          spread, see egrctl.tuning.precision_lag_s). The braking deceleration is scaled
  *          from the acceleration measured at the start of the move, by the
  *          kinematic gain (table kin) at the target over that at the start.
  *  - SETTLE: spring feed-forward only (zero friction current, no integration)
  *          until the counts have not changed for settle_ticks samples; then
- *          HOLD if |e| <= hold_band_pct, MOVE if |e| > e_move_pct, else PULSE.
- *  - PULSE : one calibrated voltage pulse at 20 kHz: duty +d for pulse_ticks
- *          fast ticks, then -d for pulse_ticks (the current returns to the
- *          feed-forward), then SETTLE. The pulse's peak current is
- *          P = brk_dir + P_dir + pulse_gain*|e| A above the feed-forward (brk_dir:
- *          the learned breakaway), with d scaled by the measured battery
- *          voltage and L. The offset P_dir (per direction) is adapted from the
- *          observed displacement: up (faster after repeated misses) when the
- *          valve did not move, down when it overshot the hold band. When the
- *          amplitude is at the voltage limit (|duty| = 1), the half-width is
- *          widened instead (heavier valves, low battery), up to 4x pulse_ticks.
+ *          HOLD if |e| <= hold_band_pct (one count, with float rounding), MOVE if
+ *          |e| > e_move_pct, else PULSE.
+ *  - PULSE : one calibrated current pulse at 20 kHz: a triangle ff -> ff + P -> ff of
+ *          half-width w fast ticks (duty +-L*P/(w*fast_ts) plus R times the planned
+ *          current, over the measured battery voltage), then SETTLE. P = brk_dir + P_dir
+ *          (brk_dir: the learned breakaway). The width is sized for the measured remaining
+ *          error from a displacement model per direction, moved = k w^2, so
+ *          w = sqrt(|e| / k) in [pulse_ticks, pulse_w_max]; after each pulse k is replaced
+ *          by its measured value moved / w^2 (log-scale secant, at most 4x per pulse), or
+ *          divided by 2.5 when no count changed. P_dir rises (faster after repeated misses)
+ *          only when the widest pulse did not move or the duty saturated, and falls when
+ *          even the narrowest pulse threw past the hold band.
  *  - HOLD  : spring feed-forward only; left when the set point changes or the
  *          error grows past hold_band_pct + 0.1 % for settle_ticks samples.
  */
@@ -52,6 +58,8 @@ typedef struct {
     float fast_ts_s;             /* pulse sequencer period (current loop), 50e-6 s */
     float i_max_A;               /* 20 A */
     float L_H;                   /* armature inductance (pulse duty scaling), 1e-4 H */
+    float R_ohm;                 /* armature resistance (pulse duty: R*i of the planned current), 0.1 ohm */
+    float pulse_k_init;          /* initial pulse displacement model k: moved % = k * width^2 (fast ticks) */
     float lag_s;                 /* position sensor lag, 1e-3 s */
     float brk_open_A;            /* breakaway above the elastic spring, opening, A-eq */
     float brk_close_A;           /* the same, closing */
@@ -60,7 +68,10 @@ typedef struct {
     float a_brake_min_pct_s2;    /* lower limit of the adapted braking deceleration, %/s^2 */
     float acc_v_pct_s;           /* acceleration measurement: time from breakaway to this speed */
     float acc_gain;              /* adapted braking deceleration = acc_gain * measured acceleration */
+    float jk_A_per_pct_s2;       /* inertia in current units, A per %/s^2 at kin = 1: J/(kt * max d%/dtheta) */
     float v_max_pct_s;           /* speed reference limit, %/s */
+    float a_far_gain;            /* extra braking parabola beyond e_knee_pct: a_far_gain * a_brake */
+    float e_knee_pct;            /* error beyond which the extra parabola adds, % */
     float kv_A_per_pct_s;        /* speed-law gain, A/(%/s) */
     float v_filt;                /* speed estimate filter coefficient in (0, 1] */
     float e_move_pct;            /* MOVE above this error, % */
@@ -70,9 +81,9 @@ typedef struct {
     float pulse_max_A;
     float pulse_up_A;            /* P_dir increase after a pulse that did not move */
     float pulse_down_A;          /* P_dir decrease after a pulse that overshot */
-    float pulse_gain_A_per_pct;  /* extra peak current per % of error */
     float brk_ramp_A_per_s;      /* MOVE, stuck: preload ramp above the learned breakaway, A/s */
-    uint8_t pulse_ticks;         /* fast ticks of each pulse half (initial), 1..30 */
+    uint8_t pulse_ticks;         /* fast ticks of each pulse half (minimum), 1..30 */
+    uint8_t pulse_w_max;         /* widest pulse half, fast ticks, pulse_ticks..127 */
     uint8_t settle_ticks;        /* unchanged samples that count as "stopped", >= 1 */
     egrfw_table_cfg_t ff_open;   /* spring current vs position, opening */
     egrfw_table_cfg_t ff_close;  /* spring current vs position, closing */
@@ -95,7 +106,9 @@ typedef struct {
     float acc_x0;                /* position where the acceleration measurement started, % */
     float pulse_y0;              /* measured position when the pulse was fired */
     float pulse_e0;              /* |error| when the pulse was fired */
-    float pulse_duty;            /* duty magnitude of the running pulse */
+    float pulse_duty;            /* duty magnitude of the running pulse (the L di/dt part) */
+    float pulse_amp;             /* peak current of the running pulse above the feed-forward, A */
+    float pulse_k[2];            /* adapted displacement model per direction, % per tick^2 */
     float ff_A;                  /* feed-forward of the last step, A */
     float i_ref;                 /* current reference of the last step, A */
     uint32_t pulses;             /* pulses fired since reset */
@@ -108,7 +121,6 @@ typedef struct {
     uint8_t fast_count;          /* fast ticks left in the running pulse (0: none) */
     uint8_t started;             /* 0 until the first step */
     uint8_t misses;              /* consecutive pulses that did not move (faster adaptation) */
-    uint8_t pulse_w[2];          /* adapted pulse half-width per direction, fast ticks */
     uint8_t pulse_ticks;         /* half-width of the running pulse */
     uint8_t pulse_sat;           /* 1 if the running pulse hit |duty| = 1 */
 } egrfw_precision_t;

@@ -1,0 +1,71 @@
+"""All-or-nothing output files for a command.
+
+A command asks for each output path with `files.path(final)`, writes to the
+temporary path it gets back, and the files only take their final names when
+the whole command succeeded. On any error every temporary file is removed, as
+is every folder the command created, so a failed run leaves nothing behind.
+Folders are created (and so checked for writability) before the work starts.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from types import TracebackType
+
+from .errors import EgrctlError
+
+
+class OutputFiles:
+    def __init__(self) -> None:
+        self._pending: list[tuple[Path, Path]] = []
+        self._made_dirs: list[Path] = []
+
+    def folder(self, path: str | Path) -> Path:
+        """Create a folder now (fails fast when it cannot be written); removed on failure if new."""
+        path = Path(path)
+        missing = [p for p in (path, *path.parents) if not p.exists()]
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise EgrctlError(f"cannot create folder {path}: {e.strerror}") from None
+        if not os.access(path, os.W_OK):
+            raise EgrctlError(f"cannot write into folder {path}: permission denied")
+        self._made_dirs.extend(reversed(missing))
+        return path
+
+    def path(self, final: str | Path) -> Path:
+        """A temporary path to write `final` to; it is renamed on success."""
+        final = Path(final)
+        self.folder(final.parent)
+        if final.is_dir():
+            raise EgrctlError(f"cannot write {final}: it is a folder")
+        tmp = final.with_name(f".{final.name}.part{final.suffix}")
+        self._pending.append((tmp, final))
+        return tmp
+
+    def __enter__(self) -> OutputFiles:
+        return self
+
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        if exc_type is None:
+            try:
+                for tmp, final in self._pending:
+                    if tmp.exists():
+                        tmp.replace(final)
+                return
+            except OSError as e:
+                self._discard()
+                raise EgrctlError(f"cannot write {final}: {e.strerror}") from None
+        self._discard()
+
+    def _discard(self) -> None:
+        for tmp, _ in self._pending:
+            tmp.unlink(missing_ok=True)
+        for d in reversed(self._made_dirs):
+            try:
+                d.rmdir()  # only if still empty
+            except OSError:
+                pass
