@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import os
+import re
 from pathlib import Path
 from typing import Any
 
@@ -27,7 +29,9 @@ def cmd_bound(args: argparse.Namespace) -> int:
         from .cli import write_json
 
         write_json(args.json, r)
-    print(f"bound {args.from_pct:g} -> {args.to_pct:g} %: {1e3 * r['bound_s']:.2f} ms (switch at {1e3 * r['switch_s']:.2f} ms)")
+    print(
+        f"bound {args.from_pct:g} -> {args.to_pct:g} %: {1e3 * r['bound_s']:.2f} ms (switch at {1e3 * r['switch_s']:.2f} ms)"
+    )
     return 0
 
 
@@ -73,31 +77,56 @@ def cmd_staircase(args: argparse.Namespace) -> int:
     return 0
 
 
+SCHEDULER_RE = re.compile(r"^(tcp|tls|inproc|ucx)://[^\s:/]+(:\d+)?$|^[^\s:/]+:\d+$")
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
     from .cli import write_json
+    from .outputs import OutputFiles
     from .sweep import load_tolerances, plot_sweep, run_sweep
     from .valve import load_valve
 
     valve = load_valve(args.valve)
     tol = load_tolerances(args.tolerances, valve)
+    if args.scheduler is not None and not SCHEDULER_RE.match(args.scheduler):
+        raise EgrctlError(f"--scheduler must look like tcp://host:8786, got {args.scheduler!r}")
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise EgrctlError(f"--out {out} exists and is not a folder")
-    import os
-
     jobs = args.jobs if args.jobs is not None else max(1, min(os.cpu_count() or 1, args.n))
-    res = run_sweep(valve, tol, args.controllers, args.n, args.seed, mode=args.calibration_mode,
-                    jobs=jobs, scheduler=args.scheduler, progress=not args.quiet)
-    write_json(out / "summary.json", {k: v for k, v in res.items() if k != "variants"})
-    write_json(out / "variants.json", res["variants"])
-    plot_sweep(res, out)
+    with OutputFiles() as files:
+        files.folder(out)  # fail before the run, not after it
+        paths = {name: files.path(out / name) for name in ("summary.json", "variants.json", "distributions.png")}
+        res = run_sweep(
+            valve,
+            tol,
+            args.controllers,
+            args.n,
+            args.seed,
+            mode=args.calibration_mode,
+            jobs=jobs,
+            scheduler=args.scheduler,
+            progress=not args.quiet,
+        )
+        write_json(paths["summary.json"], {k: v for k, v in res.items() if k != "variants"})
+        write_json(paths["variants.json"], res["variants"])
+        plot_sweep(res, paths["distributions.png"])
     for c, s in res["summary"].items():
         e = s["worst_abs_error_pct"]
-        print(f"{c:>13}: pass {100 * s['pass_rate']:.1f} % of {s['n']}, hunting {100 * s['hunting_rate']:.1f} %, "
-              f"worst |error| p50 {e['p50']:.3f} p99 {e['p99']:.3f} %")
+        feas = s.get("pass_rate_feasible")
+        feas_txt = f" ({100 * feas:.1f} % of the feasible)" if feas is not None and s.get("n_infeasible") else ""
+        print(
+            f"{c:>13}: pass {100 * s['pass_rate']:.1f} % of {s['n']}{feas_txt}, hunting {100 * s['hunting_rate']:.1f} %, "
+            f"worst |error| p50 {e['p50']:.3f} p99 {e['p99']:.3f} %"
+        )
     if args.calibration_mode == "b":
-        print(f"identification failed on {res['identification_failed']} of {args.n} variants (nominal calibration used there)")
-    print(f"-> {out / 'summary.json'}")
+        failed = res["identification_failed"]
+        print(
+            f"identification failed on {failed} of {args.n} variants (nominal calibration used there)"
+            if failed
+            else f"identified all {args.n} variants"
+        )
+    print(f"-> {out / 'summary.json'}, variants.json, distributions.png")
     return 0
 
 
@@ -111,22 +140,35 @@ def register(sub: Any) -> None:
     b.add_argument("--json", default=None, help="write the result as JSON")
     b.set_defaults(func=cmd_bound)
 
-    s = sub.add_parser("staircase", help="the issue-5 staircase scenario with its targets")
+    s = sub.add_parser(
+        "staircase", help="staircase 0-10-30-80-50-51-49-5-95-60-59.5 %% (1 s holds) with the precision targets"
+    )
     _valve_arg(s)
     s.add_argument("--controllers", type=_controllers, default=("precision",), help="comma-separated (precision)")
-    s.add_argument("--json", default=None)
+    s.add_argument("--json", default=None, help="write the per-hold table as JSON")
     s.set_defaults(func=cmd_staircase)
 
     w = sub.add_parser("sweep", help="the staircase on N valve variants drawn from a tolerance spec")
     _valve_arg(w)
     w.add_argument("--tolerances", required=True, help="tolerance TOML (e.g. valves/tolerances.toml)")
-    w.add_argument("--controllers", type=_controllers, default=("conventional", "proposed", "precision"))
+    w.add_argument(
+        "--controllers",
+        type=_controllers,
+        default=("conventional", "proposed", "precision"),
+        help="comma-separated (conventional,proposed,precision)",
+    )
     w.add_argument("--n", type=_positive_int, required=True, help="number of variants")
-    w.add_argument("--seed", type=int, default=0)
+    w.add_argument("--seed", type=int, default=0, help="seed of the variant draw and the sensor noise (0)")
     w.add_argument("--out", required=True, help="output folder (summary.json, variants.json, distributions.png)")
     w.add_argument("--jobs", type=_positive_int, default=None, help="worker processes (default: CPU count)")
-    w.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://host:8786) instead of the local pool")
-    w.add_argument("--calibration-mode", choices=("a", "b"), default="a",
-                   help="a: nominal calibration for every variant; b: identify each variant first")
+    w.add_argument(
+        "--scheduler", default=None, help="Dask scheduler address (tcp://host:8786) instead of the local pool"
+    )
+    w.add_argument(
+        "--calibration-mode",
+        choices=("a", "b"),
+        default="a",
+        help="a: nominal calibration for every variant; b: identify each variant first",
+    )
     w.add_argument("--quiet", action="store_true", help="no progress bar")
     w.set_defaults(func=cmd_sweep)

@@ -91,8 +91,17 @@ def load_tolerances(path: str | Path, nominal: Valve) -> dict[str, tuple[float, 
             )
         low_bad = lo <= f.lo if f.lo_open else lo < f.lo
         if low_bad or hi > f.hi:
-            raise EgrctlError(f"{where}: [tolerances] {key} range {lo:g}..{hi:g} leaves the valid range {f.range_text()}")
+            raise EgrctlError(
+                f"{where}: [tolerances] {key} range {lo:g}..{hi:g} leaves the valid range {f.range_text()}"
+            )
         out[key] = (lo, hi)
+    ts_lo = out.get("Ts_Nm", (nominal.params["Ts_Nm"],) * 2)[0]
+    tc_hi = out.get("Tc_Nm", (nominal.params["Tc_Nm"],) * 2)[1]
+    if tc_hi > ts_lo:
+        raise EgrctlError(
+            f"{where}: [tolerances] Tc_Nm can reach {tc_hi:g} N m, above the lowest Ts_Nm {ts_lo:g} N m: "
+            "a variant would have Coulomb above static friction"
+        )
     return out
 
 
@@ -101,11 +110,7 @@ def draw_variants(nominal: Valve, tol: dict[str, tuple[float, float]], n: int, s
     keys = sorted(tol)
     out = []
     for _ in range(n):
-        p = {k: float(rng.uniform(*tol[k])) for k in keys}
-        if "Ts_Nm" in p or "Tc_Nm" in p:  # keep Ts >= Tc
-            ts = p.get("Ts_Nm", nominal.params["Ts_Nm"])
-            p["Tc_Nm"] = min(p.get("Tc_Nm", nominal.params["Tc_Nm"]), ts)
-        out.append(p)
+        out.append({k: float(rng.uniform(*tol[k])) for k in keys})  # Ts >= Tc: load_tolerances checks
     return out
 
 
@@ -159,7 +164,9 @@ def _compact(res: dict[str, Any]) -> dict[str, Any]:
         "abs_error_pct": [abs(h["steady_error_pct"]) for h in holds],
         "pp_pct": [h["pp_pct"] for h in holds],
         "settling_s": [h["settling_time_s"] for h in holds],
-        "settle_ratio": [None if h["settling_time_s"] is None else h["settling_time_s"] / h["settle_limit_s"] for h in holds],
+        "settle_ratio": [
+            None if h["settling_time_s"] is None else h["settling_time_s"] / h["settle_limit_s"] for h in holds
+        ],
         "overshoot_pct": [h["overshoot_pct"] for h in holds],
         "failed_holds": [f"{h['from_pct']:g}->{h['to_pct']:g}" for h in holds if not h["pass"]],
     }
@@ -191,8 +198,14 @@ def run_variant(
     opts = nominal_firmware_options(nominal)  # R, L and the sensor lag are not identified
     opts.update(options or {})
     margin = breakaway_margin_Nm(variant)
-    out = {"index": index, "params": params, "calibration": ident, "breakaway_shortfall_Nm": margin,
-           "feasible": margin <= 0.0, "controllers": {}}
+    out = {
+        "index": index,
+        "params": params,
+        "calibration": ident,
+        "breakaway_shortfall_Nm": margin,
+        "feasible": margin <= 0.0,
+        "controllers": {},
+    }
     for c in controllers:
         # each controller gets the options of the shared blocks and of its own block only
         mine = {k: v for k, v in opts.items() if BLOCK_CONTROLLER.get(k.split(".")[0], c) == c}
@@ -264,8 +277,9 @@ def _iter_dask(address: str, tasks: list[tuple[Any, ...]]) -> Iterator[dict[str,
         raise EgrctlError("--scheduler needs dask.distributed (pip install 'dask[distributed]')") from None
     try:
         client = Client(address, timeout=10)
-    except (OSError, TimeoutError) as e:
-        raise EgrctlError(f"cannot connect to the Dask scheduler at {address}: {e}") from None
+    except (OSError, TimeoutError, ValueError) as e:
+        msg = str(e).splitlines()[0] if str(e) else type(e).__name__
+        raise EgrctlError(f"cannot connect to the Dask scheduler at {address!r}: {msg}") from None
     try:
         futs = [client.submit(run_variant, *t, pure=False) for t in tasks]
         for f in dask_completed(futs):
@@ -306,7 +320,9 @@ def run_sweep(
     if progress:
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
-        with Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(), transient=False) as bar:
+        with Progress(
+            TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(), transient=False
+        ) as bar:
             task = bar.add_task("variants", total=n)
             for r in it:
                 results.append(r)
@@ -327,13 +343,13 @@ def run_sweep(
     }
 
 
-def plot_sweep(res: dict[str, Any], out: Path) -> list[Path]:
+def plot_sweep(res: dict[str, Any], path: Path) -> Path:
+    """Distributions of error, settling time over its limit, and pp, per controller."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    paths = []
     ctrls = res["controllers"]
     fig, axes = plt.subplots(1, 3, figsize=(14, 4))
     for c in ctrls:
@@ -353,10 +369,14 @@ def plot_sweep(res: dict[str, Any], out: Path) -> list[Path]:
     for ax in axes:
         ax.set_ylabel("count")
         ax.legend()
-    fig.suptitle(f"tolerance sweep: {res['n']} variants, seed {res['seed']}, calibration mode {res['calibration_mode']}")
+    fig.suptitle(
+        f"tolerance sweep: {res['n']} variants, seed {res['seed']}, calibration mode {res['calibration_mode']}"
+    )
     fig.tight_layout()
-    p = out / "distributions.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    paths.append(p)
-    return paths
+    try:
+        fig.savefig(path, dpi=110)
+    except OSError as e:
+        raise EgrctlError(f"cannot write {path}: {e.strerror}") from None
+    finally:
+        plt.close(fig)
+    return path

@@ -1,0 +1,49 @@
+"""`egrctl sweep` refuses bad options before running, and leaves nothing behind on failure."""
+
+import subprocess
+import sys
+
+import pytest
+
+
+def run(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "egrctl.cli", *args], capture_output=True, text=True, cwd=cwd)
+
+
+def one_line_error(r, words):
+    assert r.returncode == 2, r.stdout + r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and words in lines[0] and "Traceback" not in r.stderr, r.stderr
+
+
+def test_bad_scheduler_address(tmp_path):
+    r = run("sweep", "--tolerances", "valves/tolerances.toml", "--n", "2", "--out", str(tmp_path / "o"),
+            "--scheduler", "garbage")
+    one_line_error(r, "--scheduler")
+    assert not (tmp_path / "o").exists()
+
+
+def test_unwritable_output_fails_before_the_run_and_leaves_nothing(tmp_path):
+    out = tmp_path / "o"
+    (out / "variants.json").mkdir(parents=True)
+    r = run("sweep", "--tolerances", "valves/tolerances.toml", "--n", "2", "--out", str(out), "--quiet",
+            "--controllers", "proposed")
+    one_line_error(r, "is a folder")
+    assert sorted(p.name for p in out.iterdir()) == ["variants.json"]
+
+
+@pytest.mark.parametrize(
+    "spec,words",
+    [
+        ("Tc_Nm = { min = 1.0, max = 3.0 }", "above the lowest Ts_Nm"),
+        ("J_kgm2 = { min = -1e-4, max = 3e-4 }", "leaves the valid range"),
+        ("Ts_Nm = { rel = 1.5 }", "rel must be in [0, 1)"),
+        ("nonsense = { rel = 0.1 }", "not a valve parameter"),
+    ],
+)
+def test_bad_tolerance_files(tmp_path, spec, words):
+    tol = tmp_path / "tol.toml"
+    tol.write_text(f"[tolerances]\n{spec}\n")
+    r = run("sweep", "--tolerances", str(tol), "--n", "2", "--out", str(tmp_path / "o"))
+    one_line_error(r, words)
+    assert not (tmp_path / "o").exists()
