@@ -12,9 +12,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import tomllib
 
 from .errors import EgrctlError
+from .tomlfile import read_toml
 from .valve import Valve
 
 TABLE_POINTS = np.linspace(0.0, 100.0, 11)
@@ -131,14 +131,8 @@ def _num_list(doc: dict[str, Any], key: str, where: str) -> np.ndarray:
 
 
 def load_calibration(path: str | Path) -> Calibration:
-    path = Path(path)
     where = str(path)
-    try:
-        doc = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise EgrctlError(f"calibration file not found: {path}") from None
-    except tomllib.TOMLDecodeError as e:
-        raise EgrctlError(f"{where}: not valid TOML: {e}") from None
+    doc = read_toml(path, "calibration file")
     sm = doc.get("spring_map")
     fr = doc.get("friction")
     if not isinstance(sm, dict) or not isinstance(fr, dict):

@@ -38,9 +38,9 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 import numpy as np
-import tomllib
 
 from .errors import EgrctlError
+from .tomlfile import read_toml
 
 REQUIRED = ("time_s", "current_A", "position_pct", "duty", "vbat_V")
 LOG_SUFFIXES = (".csv", ".mf4", ".mdf")
@@ -68,7 +68,7 @@ MIN_DURATION_S = 0.5
 
 
 CHANNEL_MAP_HELP = (
-    "channel map: a TOML file (`current_A = \"I_Mot\"` lines, optionally under [channels]) or "
+    'channel map: a TOML file (`current_A = "I_Mot"` lines, optionally under [channels]) or '
     "NAME=LOG_NAME pairs separated by commas and/or spaces, e.g. 'current_A=I_Mot,time_s=Zeit'"
 )
 
@@ -79,17 +79,10 @@ def parse_channel_map(specs: Iterable[str] | None) -> dict[str, str]:
     for spec in specs or []:
         if "=" not in spec and (spec.endswith(".toml") or Path(spec).is_file()):
             path = Path(spec)
-            try:
-                doc = tomllib.loads(path.read_text())
-            except FileNotFoundError:
-                raise EgrctlError(f"channel map file not found: {path}") from None
-            except (OSError, UnicodeDecodeError):
-                raise EgrctlError(f"{path}: cannot read the channel map file") from None
-            except tomllib.TOMLDecodeError as e:
-                raise EgrctlError(f"{path}: not valid TOML: {e}") from None
+            doc = read_toml(path, "channel map file")
             table = doc.get("channels", doc)
             if not isinstance(table, dict):
-                raise EgrctlError(f"{path}: [channels] must be a table of NAME = \"LOG_NAME\" lines")
+                raise EgrctlError(f'{path}: [channels] must be a table of NAME = "LOG_NAME" lines')
             pairs = [(k, v) for k, v in table.items()]
             if any(not isinstance(v, str) for _, v in pairs):
                 raise EgrctlError(f"{path}: channel map values must be strings (log channel names)")
@@ -164,7 +157,9 @@ def _read_csv(path: Path) -> dict[str, np.ndarray]:
         raise EgrctlError(f"{path}: line 1: column {dup[0]!r} appears more than once in the header")
     rows = [(i + 2, ln) for i, ln in enumerate(lines[1:]) if ln.split("#", 1)[0].strip()]
     if not rows:
-        raise EgrctlError(f"{path}: has no data rows (only the header line); an identification needs at least {MIN_SAMPLES} samples")
+        raise EgrctlError(
+            f"{path}: has no data rows (only the header line); an identification needs at least {MIN_SAMPLES} samples"
+        )
     with _quiet():
         try:
             data = np.loadtxt([ln for _, ln in rows], delimiter=",", ndmin=2, dtype=float)
@@ -179,7 +174,9 @@ def _read_csv(path: Path) -> dict[str, np.ndarray]:
 
 def _read_mdf(path: Path, wanted: Iterable[str]) -> dict[str, np.ndarray]:
     if not path.is_file():
-        raise EgrctlError(f"log file not found: {path}" if not path.exists() else f"{path}: is a folder, not a log file")
+        raise EgrctlError(
+            f"log file not found: {path}" if not path.exists() else f"{path}: is a folder, not a log file"
+        )
     try:
         with path.open("rb") as f:
             magic = f.read(8)
@@ -308,9 +305,7 @@ def validate_log(
     bad = np.flatnonzero(dt <= 0)
     if bad.size:
         k = int(bad[0]) + 1
-        raise EgrctlError(
-            f"{where}: {at(k)}: time_s is not strictly increasing ({t[k - 1]:.6g} s -> {t[k]:.6g} s)"
-        )
+        raise EgrctlError(f"{where}: {at(k)}: time_s is not strictly increasing ({t[k - 1]:.6g} s -> {t[k]:.6g} s)")
     if i_max_A is not None and math.isfinite(i_max_A):
         peak = float(np.max(np.abs(log["current_A"])))
         if peak > 5.0 * i_max_A:

@@ -13,7 +13,7 @@ import numpy as np  # noqa: E402
 from .errors import EgrctlError  # noqa: E402
 
 
-def _save(fig: plt.Figure, path: Path) -> Path:
+def save_figure(fig: plt.Figure, path: Path) -> Path:
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(path, dpi=110)
@@ -54,7 +54,7 @@ def plot_ramp(ramp: dict[str, np.ndarray], res: dict[str, float], path: Path, ti
         a.grid(alpha=0.3)
     fig.suptitle(title)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _response_axes(ax: np.ndarray, a: dict[str, np.ndarray], label: str, color: str) -> None:
@@ -91,7 +91,7 @@ def plot_response(a: dict[str, np.ndarray], path: Path, title: str, metrics: dic
             fontsize=9,
         )
     _finish(fig, ax, title)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_fig9(a10: dict[str, np.ndarray], a100: dict[str, np.ndarray], path: Path) -> Path:
@@ -102,7 +102,7 @@ def plot_fig9(a10: dict[str, np.ndarray], a100: dict[str, np.ndarray], path: Pat
         ax[0, col].set_title(name)
         _finish(fig, ax[:, col], "Fig. 9: proposed controller")
     ax[0, 1].set_xlim(0, 0.5)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_fig10(conv: dict[str, np.ndarray], prop: dict[str, np.ndarray], path: Path) -> Path:
@@ -114,4 +114,4 @@ def plot_fig10(conv: dict[str, np.ndarray], prop: dict[str, np.ndarray], path: P
         _response_axes(ax[:, col], a, name.split(") ")[1], color)
         ax[0, col].set_title(name)
         _finish(fig, ax[:, col], "Fig. 10: 0 -> 80 %")
-    return _save(fig, path)
+    return save_figure(fig, path)

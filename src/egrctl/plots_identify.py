@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from .identify import PH_STATIC, SUB_BRAKE, SUB_RAMP_OPEN, _codes
-from .plots import _save, plt
+from .plots import plt, save_figure
 
 
 def _log_speed_axis(ax: Any, lo: float, hi: float) -> None:
@@ -42,7 +42,7 @@ def plot_identification(
     paths = []
 
     def save(fig: Any, name: str) -> None:
-        _save(fig, where(out / name))
+        save_figure(fig, where(out / name))
         paths.append(out / name)
 
     r = an["result"]
@@ -58,7 +58,13 @@ def plot_identification(
     ax.plot(m["position_pct"], m["closing_A"], "s-", color="navy", label="spring map, closing")
     ax.plot(m["position_pct"], m["elastic_A"], "k--", lw=1, label="elastic spring")
     if "true" in r:
-        ax.plot(r["true"]["spring_map"]["position_pct"], r["true"]["spring_map"]["opening_A"], "x", color="k", label="plant (true)")
+        ax.plot(
+            r["true"]["spring_map"]["position_pct"],
+            r["true"]["spring_map"]["opening_A"],
+            "x",
+            color="k",
+            label="plant (true)",
+        )
         ax.plot(r["true"]["spring_map"]["position_pct"], r["true"]["spring_map"]["closing_A"], "x", color="k")
     ax.set_xlabel("valve position [%]")
     ax.set_ylabel("spring torque [A-eq]")
@@ -71,8 +77,12 @@ def plot_identification(
     st = an["static"]["points"]
     strb = an["stribeck"]
     fig, ax = plt.subplots(1, 2, figsize=(11, 4.5))
-    ax[0].plot([p[0] for p in st["opening"]], [p[2] for p in st["opening"]], "o-", color="tab:red", label="static, opening")
-    ax[0].plot([p[0] for p in st["closing"]], [-p[2] for p in st["closing"]], "s-", color="tab:blue", label="static, closing")
+    ax[0].plot(
+        [p[0] for p in st["opening"]], [p[2] for p in st["opening"]], "o-", color="tab:red", label="static, opening"
+    )
+    ax[0].plot(
+        [p[0] for p in st["closing"]], [-p[2] for p in st["closing"]], "s-", color="tab:blue", label="static, closing"
+    )
     ax[0].axhline(0, color="k", lw=0.5)
     ax[0].set_xlabel("valve position [%]")
     ax[0].set_ylabel("friction torque [A-eq]")
@@ -85,7 +95,9 @@ def plot_identification(
         c, b, amp, ws = strb["fit"]
         g = np.linspace(w.min(), w.max(), 500)
         ax[1].plot(g, c + b * g + amp * np.exp(-((g / ws) ** 2)), "-", lw=1, label="Stribeck curve (11) fit")
-    ax[1].axvline(r["stribeck_velocity_rpm"], color="k", ls=":", label=f"Stribeck velocity {r['stribeck_velocity_rpm']:.1f} rpm")
+    ax[1].axvline(
+        r["stribeck_velocity_rpm"], color="k", ls=":", label=f"Stribeck velocity {r['stribeck_velocity_rpm']:.1f} rpm"
+    )
     lo = float(min(w.min(), r["stribeck_velocity_rpm"]))
     hi = float(max(w.max(), r["stribeck_velocity_rpm"]))
     ax[1].set_xlim(lo / 1.15, hi * 1.15)
@@ -114,7 +126,9 @@ def plot_identification(
         ax[2].set_ylabel("position [%]")
         ax[2].set_xlabel("time [s]")
         p0 = st["opening"][0]
-        ax[0].set_title(f"{title}: current ramps at {p0[0]:.0f} % (Fig. 4), opening peak {p0[1]:.2f} A, static friction {p0[2]:.2f} A-eq")
+        ax[0].set_title(
+            f"{title}: current ramps at {p0[0]:.0f} % (Fig. 4), opening peak {p0[1]:.2f} A, static friction {p0[2]:.2f} A-eq"
+        )
         for a in ax:
             a.grid(alpha=0.3)
         save(fig, "fig4_breakaway.png")

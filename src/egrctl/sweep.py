@@ -23,12 +23,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import tomllib
 
 from .calibration import Calibration, from_valve
 from .errors import EgrctlError
 from .metrics import TARGET_PP_PCT
 from .scenario import STAIRCASE, run_staircase, staircase_bounds
+from .tomlfile import read_toml
 from .tuning import (
     BLOCK_CONTROLLER,
     CONTROLLERS,
@@ -44,16 +44,8 @@ MODES = ("a", "b")
 
 def load_tolerances(path: str | Path, nominal: Valve) -> dict[str, tuple[float, float]]:
     """Parse and check a tolerance spec; returns {param: (low, high)}."""
-    path = Path(path)
     where = str(path)
-    try:
-        doc = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise EgrctlError(f"tolerance file not found: {path}") from None
-    except IsADirectoryError:
-        raise EgrctlError(f"tolerance file is a directory: {path}") from None
-    except tomllib.TOMLDecodeError as e:
-        raise EgrctlError(f"{where}: not valid TOML: {e}") from None
+    doc = read_toml(path, "tolerance file")
     tol = doc.get("tolerances")
     if not isinstance(tol, dict) or not tol:
         raise EgrctlError(f"{where}: needs a non-empty [tolerances] table")
@@ -373,10 +365,6 @@ def plot_sweep(res: dict[str, Any], path: Path) -> Path:
         f"tolerance sweep: {res['n']} variants, seed {res['seed']}, calibration mode {res['calibration_mode']}"
     )
     fig.tight_layout()
-    try:
-        fig.savefig(path, dpi=110)
-    except OSError as e:
-        raise EgrctlError(f"cannot write {path}: {e.strerror}") from None
-    finally:
-        plt.close(fig)
-    return path
+    from .plots import save_figure
+
+    return save_figure(fig, path)

@@ -12,9 +12,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import tomllib
-
 from .errors import EgrctlError
+from .tomlfile import read_toml
 
 FRICTION_MODELS = {"karnopp": 0, "lugre": 1}
 
@@ -178,18 +177,7 @@ def parse_valve(doc: dict[str, Any], source: str) -> Valve:
 
 def load_valve(path: str | Path) -> Valve:
     """Read and validate a TOML valve file."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise EgrctlError(f"valve file not found: {path}") from None
-    except OSError as e:
-        raise EgrctlError(f"cannot read valve file {path}: {e.strerror}") from None
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise EgrctlError(f"{path}: not valid TOML: {e}") from None
-    return parse_valve(doc, str(path))
+    return parse_valve(read_toml(path, "valve file"), str(path))
 
 
 def default_valve_path() -> Path:
