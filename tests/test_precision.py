@@ -87,7 +87,7 @@ def test_precision_is_a_firmware_mode_with_calibration(valve):
     cfg = firmware_config(valve, "precision")
     assert cfg.precision.brk_open_A == pytest.approx(10.4 + 0.06 / 0.19 * 0.8, abs=0.3)
     assert cfg.precision.ff_open.n == 11
-    assert cfg.precision.lag_s == pytest.approx(1.75e-3)
+    assert cfg.precision.lag_s == pytest.approx(1.6e-3)
     new_controller(cfg)
     with pytest.raises(EgrctlError, match="precision-controller settings"):
         new_controller(firmware_config(valve, "precision", overrides={"precision.hold_band_pct": 5.0}))

@@ -49,7 +49,7 @@ void egrfw_ctrl_cfg_default(egrfw_ctrl_cfg_t *cfg)
     cfg->precision.R_ohm = 0.1f;
     cfg->precision.pulse_k_init = 0.005f;
     cfg->precision.pulse_w_max = 60u;
-    cfg->precision.lag_s = 1.75e-3f;   /* sensor lag + half a position period + 0.5 ms margin */
+    cfg->precision.lag_s = 1.6e-3f;    /* sensor lag + half a position period + 0.35 ms margin */
     cfg->precision.brk_open_A = 10.7f;
     cfg->precision.brk_close_A = 10.7f;
     cfg->precision.coulomb_A = 0.8f;

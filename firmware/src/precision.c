@@ -25,6 +25,11 @@ static uint8_t egrfw_prec_pos(float x)
     return (uint8_t)(egrfw_isfinite(x) && x > 0.0f);
 }
 
+static uint8_t egrfw_prec_nonneg(float x)
+{
+    return (uint8_t)(egrfw_isfinite(x) && x >= 0.0f);
+}
+
 int egrfw_precision_init(egrfw_precision_t *p, const egrfw_precision_cfg_t *cfg)
 {
     if (!egrfw_prec_pos(cfg->ts_s) || !egrfw_prec_pos(cfg->fast_ts_s) || !egrfw_prec_pos(cfg->i_max_A) ||
@@ -33,17 +38,15 @@ int egrfw_precision_init(egrfw_precision_t *p, const egrfw_precision_cfg_t *cfg)
         !egrfw_prec_pos(cfg->e_move_pct) || !egrfw_prec_pos(cfg->hold_band_pct) ||
         !(cfg->hold_band_pct < cfg->e_move_pct) || !egrfw_isfinite(cfg->pulse_min_A) ||
         !egrfw_isfinite(cfg->pulse_max_A) || !(cfg->pulse_min_A <= cfg->pulse_init_A) ||
-        !(cfg->pulse_init_A <= cfg->pulse_max_A) || !egrfw_isfinite(cfg->pulse_up_A) ||
-        !egrfw_isfinite(cfg->pulse_down_A) || cfg->pulse_up_A < 0.0f || cfg->pulse_down_A < 0.0f ||
-        !egrfw_isfinite(cfg->brk_ramp_A_per_s) || cfg->brk_ramp_A_per_s < 0.0f ||
+        !(cfg->pulse_init_A <= cfg->pulse_max_A) || !egrfw_prec_nonneg(cfg->pulse_up_A) ||
+        !egrfw_prec_nonneg(cfg->pulse_down_A) || !egrfw_prec_nonneg(cfg->brk_ramp_A_per_s) ||
         !egrfw_prec_pos(cfg->acc_v_pct_s) || !egrfw_prec_pos(cfg->acc_gain) || !egrfw_prec_pos(cfg->jk_A_per_pct_s2) ||
         !(cfg->a_far_gain >= 0.0f) || !(cfg->e_knee_pct >= 0.0f) ||
         !egrfw_prec_pos(cfg->a_brake_min_pct_s2) || cfg->a_brake_min_pct_s2 > cfg->a_brake_pct_s2 ||
-        !egrfw_isfinite(cfg->lag_s) || cfg->lag_s < 0.0f || !egrfw_isfinite(cfg->coulomb_A) ||
-        cfg->coulomb_A < 0.0f || !egrfw_isfinite(cfg->brk_open_A) || cfg->brk_open_A < 0.0f ||
-        !egrfw_isfinite(cfg->brk_close_A) || cfg->brk_close_A < 0.0f || cfg->pulse_ticks < 1u ||
+        !egrfw_prec_nonneg(cfg->lag_s) || !egrfw_prec_nonneg(cfg->coulomb_A) ||
+        !egrfw_prec_nonneg(cfg->brk_open_A) || !egrfw_prec_nonneg(cfg->brk_close_A) || cfg->pulse_ticks < 1u ||
         cfg->pulse_ticks > 30u || cfg->settle_ticks < 1u || cfg->pulse_w_max < cfg->pulse_ticks ||
-        cfg->pulse_w_max > 127u || !egrfw_isfinite(cfg->R_ohm) || cfg->R_ohm < 0.0f ||
+        cfg->pulse_w_max > 127u || !egrfw_prec_nonneg(cfg->R_ohm) ||
         !egrfw_prec_pos(cfg->pulse_k_init)) {
         return EGRFW_ERR_PARAM;
     }
@@ -249,8 +252,7 @@ float egrfw_precision_step(egrfw_precision_t *p, float ref_pct, float pos_pct)
         i = ff + u;
         if (ae < c->e_move_pct && egrfw_absf(p->v_hat) * c->lag_s < c->hold_band_pct) {
             p->brk_bump_A = 0.0f;
-            p->phase = EGRFW_PREC_SETTLE;
-            p->still = 0u;
+            p->phase = EGRFW_PREC_SETTLE;  /* still kept: a valve already stopped is judged sooner */
             i = egrfw_prec_elastic(p, pos_pct);
             p->ff_A = i;
         }
@@ -297,11 +299,18 @@ float egrfw_precision_step(egrfw_precision_t *p, float ref_pct, float pos_pct)
     default: /* SETTLE */
         i = egrfw_prec_elastic(p, pos_pct);
         p->ff_A = i;
+        /* damping at twice the speed-law gain: with the nominal calibration on another valve
+         * the spring feed-forward is off by more than the friction, and the valve creeps
+         * out of (or past) the settling band while SETTLE waits for it to stop */
+        i -= 2.0f * c->kv_A_per_pct_s * p->v_hat;
         if (p->fast_count == 0u && ae > c->e_move_pct) {
             /* drifting or thrown away from the target: brake and approach actively */
             p->phase = EGRFW_PREC_MOVE;
             p->pulse_pending = 0u;
-        } else if (p->fast_count == 0u && p->still >= c->settle_ticks) {
+        } else if (p->fast_count == 0u && p->still * ((ae > 2.5f * c->hold_band_pct) ? 2u : 1u) >= c->settle_ticks) {
+            /* stopped: decide. Outside the settling band (2.5 hold bands, 0.25 % by default)
+             * after half the wait: an overshoot or a short stop costs settling time, a
+             * creep that starts later is caught again by e_move_pct */
             egrfw_prec_decide(p, e_meas);
         }
         break;

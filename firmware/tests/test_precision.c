@@ -146,6 +146,31 @@ static void test_pulse_and_adaptation(void **state)
     assert_float_equal(p.pulse_A[0], a0, 1e-5f);
 }
 
+/* SETTLE: spring feed-forward minus 2 kv v_hat, so a creeping valve is damped; a valve
+ * stopped outside the settling band is judged after half of settle_ticks. */
+static void test_settle_damps_and_decides_early(void **state)
+{
+    egrfw_precision_t p;
+    egrfw_precision_cfg_t c = cfg_default();
+    float i;
+    float elastic;
+    int k;
+    (void)state;
+    assert_int_equal(egrfw_precision_init(&p, &c), EGRFW_OK);
+    (void)egrfw_precision_step(&p, 50.5f, 50.0f);
+    assert_int_equal(p.phase, EGRFW_PREC_SETTLE);
+    i = egrfw_precision_step(&p, 50.5f, 50.1f);  /* creeping up: v_hat = 0.8 * 100 %/s */
+    elastic = 0.5f * (1.3f + 6.6f + 0.7f + 6.0f) * 0.5f + 0.5f * 0.1f * (5.3f + 5.3f) * 0.01f;
+    assert_int_equal(p.phase, EGRFW_PREC_SETTLE);
+    assert_float_equal(p.ff_A, elastic, 1e-4f);
+    assert_float_equal(i, elastic - 2.0f * c.kv_A_per_pct_s * 80.0f, 1e-3f);
+    for (k = 0; k < 40 && p.pulses == 0u; k++) {
+        (void)egrfw_precision_step(&p, 50.5f, 50.1f);
+    }
+    assert_int_equal(p.pulses, 1u);
+    assert_true(k <= (int)c.settle_ticks / 2 + 2);  /* the full wait would take settle_ticks + 2 */
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -153,6 +178,7 @@ int main(void)
         cmocka_unit_test(test_move_preloads_breakaway),
         cmocka_unit_test(test_hold_is_feedforward_only),
         cmocka_unit_test(test_pulse_and_adaptation),
+        cmocka_unit_test(test_settle_damps_and_decides_early),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

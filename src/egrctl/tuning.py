@@ -133,7 +133,7 @@ def kinematic_gain(valve: Valve, points: np.ndarray | None = None) -> tuple[np.n
     return x, g / np.max(g)
 
 
-PRECISION_LAG_MARGIN_S = 0.5e-3
+PRECISION_LAG_MARGIN_S = 0.35e-3
 
 
 def precision_inertia_A(valve: Valve) -> float:
@@ -164,7 +164,10 @@ def precision_lag_s(sensor_lag_s: float, ts_s: float) -> float:
     of PRECISION_LAG_MARGIN_S. The production lag spreads 0.5-2 ms; under-compensating it makes
     the approach overshoot and reverse (limit cycles on heavy or slow-sensor valves), while
     over-compensating only brakes a little early, so the block assumes the slower end.
-    Measured on the 500-variant mode (a) sweep (seed 0): 18 % -> 33 % pass, with v_filt 0.8."""
+    Measured on the 500-variant mode (a) sweep (seed 0): 18 % -> 33 % pass, with v_filt 0.8.
+    With the SETTLE damping (precision.c) the margin came down from 0.5 to 0.35 ms: +2..4 points
+    of pass rate on the 100/200-variant development sweeps (seeds 1-3); 0.25 ms and below is
+    worse again."""
     return float(sensor_lag_s) + 0.5 * float(ts_s) + PRECISION_LAG_MARGIN_S
 
 

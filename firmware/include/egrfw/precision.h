@@ -24,10 +24,12 @@
  *          spread, see egrctl.tuning.precision_lag_s). The braking deceleration is scaled
  *          from the acceleration measured at the start of the move, by the
  *          kinematic gain (table kin) at the target over that at the start.
- *  - SETTLE: spring feed-forward only (zero friction current, no integration)
- *          until the counts have not changed for settle_ticks samples; then
+ *  - SETTLE: spring feed-forward plus speed damping (2 kv v_hat; no friction current, no
+ *          integration) until the counts have not changed for settle_ticks samples (half
+ *          that when |e| > 2.5 hold_band_pct, outside the settling band); then
  *          HOLD if |e| <= hold_band_pct (one count, with float rounding), MOVE if
- *          |e| > e_move_pct, else PULSE.
+ *          |e| > e_move_pct, else PULSE. The damping stops the creep that a spring
+ *          feed-forward off by more than the friction (nominal calibration) starts.
  *  - PULSE : one calibrated current pulse at 20 kHz: a triangle ff -> ff + P -> ff of
  *          half-width w fast ticks (duty +-L*P/(w*fast_ts) plus R times the planned
  *          current, over the measured battery voltage), then SETTLE. P = brk_dir + P_dir
