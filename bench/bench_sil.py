@@ -24,11 +24,11 @@ SIM_S = 5.0
 PY_SIM_S = 0.2
 
 
-def sil_rate(valve, controller: str) -> tuple[float, float]:
+def sil_rate(valve, controller: str, record_every: int = 1) -> tuple[float, float]:
     best_c, best_total = math.inf, math.inf
     for _ in range(3):
         t0 = time.perf_counter()
-        r = simulate(valve, controller, 80.0, SIM_S)
+        r = simulate(valve, controller, 80.0, SIM_S, record_every=record_every)
         best_total = min(best_total, time.perf_counter() - t0)
         best_c = min(best_c, r["metrics"]["wall_seconds"])
     return SIM_S / best_c, SIM_S / best_total
@@ -74,8 +74,12 @@ def main() -> None:
     rates = {}
     for ctl in ("conventional", "proposed"):
         c_rate, total = sil_rate(valve, ctl)
+        bare, _ = sil_rate(valve, ctl, record_every=1000)
         rates[ctl] = c_rate
-        print(f"  {ctl:<13} {c_rate:>8,.0f} x real time in the C loop, {total:>8,.0f} x including Python set-up")
+        print(
+            f"  {ctl:<13} {c_rate:>8,.0f} x real time in the C loop recording all 19 channels at 20 kHz, "
+            f"{bare:>8,.0f} x recording every 1000th sample, {total:>8,.0f} x including Python set-up"
+        )
     sys = python_control_model(valve)
     t = np.arange(int(PY_SIM_S / PERIOD_S)) * PERIOD_S
     t0 = time.perf_counter()
