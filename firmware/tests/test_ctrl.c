@@ -13,16 +13,6 @@ static float t_inff(void)
     return 1.0f / z;
 }
 
-static egrfw_inputs_t inputs(uint16_t adc)
-{
-    egrfw_inputs_t in;
-    in.pos_adc = adc;
-    in.current_A = 0.0f;
-    in.vbat_V = 12.0f;
-    in.speed_radps = 0.0f;
-    in.speed_valid = 1u;
-    return in;
-}
 
 static void init_default(egrfw_ctrl_t *c)
 {
@@ -63,7 +53,7 @@ static void test_init_validation(void **state)
 static void test_adc_scaling(void **state)
 {
     egrfw_ctrl_t c;
-    egrfw_inputs_t in = inputs(512u);
+    egrfw_inputs_t in = t_still_at(512u);
     egrfw_outputs_t out;
     (void)state;
     init_default(&c);
@@ -114,7 +104,7 @@ static void test_setpoint_nan_keeps_previous(void **state)
 static void test_sensor_fault_latched(void **state)
 {
     egrfw_ctrl_t c;
-    egrfw_inputs_t in = inputs(512u);
+    egrfw_inputs_t in = t_still_at(512u);
     egrfw_outputs_t out;
     uint16_t bad[2] = {1023u, 0u};
     int b;
@@ -150,7 +140,7 @@ static void test_sensor_fault_latched(void **state)
 static void test_nan_current_vbat_safe_state(void **state)
 {
     egrfw_ctrl_t c;
-    egrfw_inputs_t in = inputs(512u);
+    egrfw_inputs_t in = t_still_at(512u);
     egrfw_outputs_t out;
     (void)state;
     init_default(&c);
@@ -176,7 +166,7 @@ static void test_nan_current_vbat_safe_state(void **state)
 static void test_position_task_divider(void **state)
 {
     egrfw_ctrl_t c;
-    egrfw_inputs_t in = inputs(412u); /* 40 % */
+    egrfw_inputs_t in = t_still_at(412u); /* 40 % */
     egrfw_outputs_t out;
     uint32_t k;
     float last = 0.0f;
@@ -203,7 +193,7 @@ static void test_position_task_divider(void **state)
 static void test_current_mode(void **state)
 {
     egrfw_ctrl_t c;
-    egrfw_inputs_t in = inputs(512u);
+    egrfw_inputs_t in = t_still_at(512u);
     egrfw_outputs_t out;
     (void)state;
     init_default(&c);
@@ -230,7 +220,7 @@ static void test_current_mode(void **state)
 static void test_conventional_needs_speed(void **state)
 {
     egrfw_ctrl_t c;
-    egrfw_inputs_t in = inputs(412u);
+    egrfw_inputs_t in = t_still_at(412u);
     egrfw_outputs_t out;
     (void)state;
     init_default(&c);
@@ -250,7 +240,7 @@ static void test_conventional_needs_speed(void **state)
 static void test_telemetry_proposed(void **state)
 {
     egrfw_ctrl_t c;
-    egrfw_inputs_t in = inputs(512u); /* 50 % */
+    egrfw_inputs_t in = t_still_at(512u); /* 50 % */
     egrfw_outputs_t out;
     int k;
     (void)state;

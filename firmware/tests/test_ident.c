@@ -1,16 +1,6 @@
 #include "test_util.h"
 #include "egrfw/ident.h"
 
-static egrfw_inputs_t still_at(uint16_t adc)
-{
-    egrfw_inputs_t in;
-    in.pos_adc = adc;
-    in.current_A = 0.0f;
-    in.vbat_V = 12.0f;
-    in.speed_radps = 0.0f;
-    in.speed_valid = 1u;
-    return in;
-}
 
 static void test_ident_init_checks(void **state)
 {
@@ -38,7 +28,7 @@ static void test_ident_idle_and_start(void **state)
     egrfw_ident_cfg_t c;
     egrfw_ident_t id;
     egrfw_outputs_t out;
-    egrfw_inputs_t in = still_at(12u);
+    egrfw_inputs_t in = t_still_at(12u);
     (void)state;
     egrfw_ident_cfg_default(&c);
     assert_int_equal(egrfw_ident_init(&id, &c), EGRFW_OK);
@@ -65,7 +55,7 @@ static void test_ident_no_motion_aborts(void **state)
     egrfw_ident_cfg_t c;
     egrfw_ident_t id;
     egrfw_outputs_t out;
-    egrfw_inputs_t in = still_at(12u);
+    egrfw_inputs_t in = t_still_at(12u);
     uint32_t k;
     (void)state;
     egrfw_ident_cfg_default(&c);
@@ -89,7 +79,7 @@ static void test_ident_sensor_fault_aborts(void **state)
     egrfw_ident_cfg_t c;
     egrfw_ident_t id;
     egrfw_outputs_t out;
-    egrfw_inputs_t in = still_at(12u);
+    egrfw_inputs_t in = t_still_at(12u);
     (void)state;
     egrfw_ident_cfg_default(&c);
     assert_int_equal(egrfw_ident_init(&id, &c), EGRFW_OK);
@@ -100,7 +90,7 @@ static void test_ident_sensor_fault_aborts(void **state)
     assert_int_equal(id.abort_reason, EGRFW_IDENT_ABORT_SENSOR);
     assert_int_equal(out.enable, 0u);
     egrfw_ident_start(&id);
-    in = still_at(12u);
+    in = t_still_at(12u);
     in.speed_valid = 0u;
     egrfw_ident_step(&id, &in, &out);
     assert_int_equal(id.abort_reason, EGRFW_IDENT_ABORT_SENSOR);
@@ -111,7 +101,7 @@ static void test_ident_ramp_without_breakaway(void **state)
     egrfw_ident_cfg_t c;
     egrfw_ident_t id;
     egrfw_outputs_t out;
-    egrfw_inputs_t in = still_at(512u); /* 50 % */
+    egrfw_inputs_t in = t_still_at(512u); /* 50 % */
     uint32_t k;
     uint8_t saw_ramp = 0u;
     (void)state;
@@ -143,7 +133,7 @@ static void test_ident_breakaway_then_closing_ramp(void **state)
     egrfw_ident_cfg_t c;
     egrfw_ident_t id;
     egrfw_outputs_t out;
-    egrfw_inputs_t in = still_at(512u);
+    egrfw_inputs_t in = t_still_at(512u);
     uint32_t k;
     (void)state;
     egrfw_ident_cfg_default(&c);
@@ -172,7 +162,7 @@ static void test_ident_end_stop_aborts(void **state)
     egrfw_ident_cfg_t c;
     egrfw_ident_t id;
     egrfw_outputs_t out;
-    egrfw_inputs_t in = still_at(512u);
+    egrfw_inputs_t in = t_still_at(512u);
     uint32_t k;
     (void)state;
     egrfw_ident_cfg_default(&c);

@@ -40,7 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import EgrctlError
-from .tomlfile import read_toml
+from .tomlfile import read_text, read_toml
 
 REQUIRED = ("time_s", "current_A", "position_pct", "duty", "vbat_V")
 LOG_SUFFIXES = (".csv", ".mf4", ".mdf")
@@ -138,16 +138,7 @@ def _first_bad_line(path: Path, rows: list[tuple[int, str]], names: list[str]) -
 
 def _read_csv(path: Path) -> dict[str, np.ndarray]:
     """The columns by header name, plus `__line__`: the 1-based file line of each sample."""
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise EgrctlError(f"log file not found: {path}") from None
-    except IsADirectoryError:
-        raise EgrctlError(f"{path}: is a folder, not a log file") from None
-    except UnicodeDecodeError:
-        raise EgrctlError(f"{path}: not a text CSV file") from None
-    except OSError as e:
-        raise EgrctlError(f"cannot read log {path}: {e.strerror}") from None
+    text = read_text(path, "log file", encoding="utf-8-sig")
     lines = text.splitlines()
     if not lines or not lines[0].strip():
         raise EgrctlError(f"{path}: empty CSV file (line 1 must be the header)")

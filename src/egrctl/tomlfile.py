@@ -1,4 +1,4 @@
-"""Reading a TOML input file with one-line errors that name the file and what it is for."""
+"""Reading input files (text, TOML) with one-line errors that name the file and what it is for."""
 
 from __future__ import annotations
 
@@ -9,19 +9,24 @@ from typing import Any
 from .errors import EgrctlError
 
 
-def read_toml(path: str | Path, kind: str) -> dict[str, Any]:
-    """Parse `path`; `kind` ("valve file", "calibration file", ...) goes into the messages."""
+def read_text(path: str | Path, kind: str, encoding: str = "utf-8") -> str:
+    """The text of an input file; `kind` ("valve file", "log file", ...) goes into the messages."""
     path = Path(path)
     try:
-        text = path.read_text()
+        return path.read_text(encoding=encoding)
     except FileNotFoundError:
         raise EgrctlError(f"{kind} not found: {path}") from None
     except IsADirectoryError:
-        raise EgrctlError(f"{kind} is a folder: {path}") from None
+        raise EgrctlError(f"{path}: is a folder, not a {kind}") from None
     except UnicodeDecodeError:
         raise EgrctlError(f"{path}: not a text file") from None
     except OSError as e:
         raise EgrctlError(f"cannot read {kind} {path}: {e.strerror}") from None
+
+
+def read_toml(path: str | Path, kind: str) -> dict[str, Any]:
+    """Parse a TOML input file with one-line errors."""
+    text = read_text(path, kind)
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
