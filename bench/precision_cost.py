@@ -32,10 +32,14 @@ def main() -> int:
         prec = (ir_s + ir_f) / runs_s
         print("instructions per 2 kHz position step (host x86-64, gcc -O2, callgrind), 1 s run 0 -> 80 %:")
         print(f"  proposed  (egrfw_proposed_step):                       {prop:7.1f}")
-        print(f"  precision (egrfw_precision_step + 10x _fast):           {prec:7.1f}"
-              f"   ({ir_s / runs_s:.1f} + {ir_f / runs_s:.1f})")
+        print(
+            f"  precision (egrfw_precision_step + 10x _fast):           {prec:7.1f}"
+            f"   ({ir_s / runs_s:.1f} + {ir_f / runs_s:.1f})"
+        )
         print(f"  ratio precision / proposed:                             {prec / prop:7.2f}  (target <= 2)")
-        print(f"  whole 20 kHz tick (egrfw_ctrl_step): proposed {ir_tick_p / ticks_p:.1f}, precision {ir_tick_s / ticks:.1f}")
+        print(
+            f"  whole 20 kHz tick (egrfw_ctrl_step): proposed {ir_tick_p / ticks_p:.1f}, precision {ir_tick_s / ticks:.1f}"
+        )
     return 0
 
 
