@@ -91,7 +91,7 @@ def _summary(controller: str, m: dict[str, Any], start_pct: float) -> str:
     return (
         f"{controller} {start_pct:g} -> {m['setpoint_pct']:g} %: final {m['final_pct']:.2f} % "
         f"(error {m['steady_error_pct']:+.2f} %), pp {m['pp_last_1s_pct']:.2f} % over the last "
-        f"{m['pp_window_s']:g} s, hunting {'yes' if m['hunting'] else 'no'}, "
+        f"{m['pp_window_s']:.2g} s, hunting {'yes' if m['hunting'] else 'no'}, "
         f"settling {st} (band {m['settling_band_pct']:g} %)"
     )
 
