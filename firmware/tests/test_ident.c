@@ -2,6 +2,18 @@
 #include "egrfw/ident.h"
 
 
+/* The static-friction procedure alone, at 50 %, started. */
+static void start_static_at_50(egrfw_ident_t *id)
+{
+    egrfw_ident_cfg_t c;
+    egrfw_ident_cfg_default(&c);
+    c.procedures = EGRFW_IDENT_DO_STATIC;
+    c.n_static = 1u;
+    c.static_pct[0] = 50.0f;
+    assert_int_equal(egrfw_ident_init(id, &c), EGRFW_OK);
+    egrfw_ident_start(id);
+}
+
 static void test_ident_init_checks(void **state)
 {
     egrfw_ident_cfg_t c;
@@ -64,7 +76,7 @@ static void test_ident_no_motion_aborts(void **state)
     for (k = 0u; k < 30000u && !egrfw_ident_finished(&id); k++) {
         egrfw_ident_step(&id, &in, &out);
         /* the speed PI winds up but never past the current limit */
-        assert_true(id.i_ref_A <= c.current_loop.i_max_A);
+        assert_true(id.i_ref_A <= id.cfg.current_loop.i_max_A);
         assert_true(out.duty <= 1.0f && out.duty >= -1.0f);
     }
     assert_int_equal(id.phase, EGRFW_IDENT_PH_ABORTED);
@@ -98,19 +110,13 @@ static void test_ident_sensor_fault_aborts(void **state)
 
 static void test_ident_ramp_without_breakaway(void **state)
 {
-    egrfw_ident_cfg_t c;
     egrfw_ident_t id;
     egrfw_outputs_t out;
     egrfw_inputs_t in = t_still_at(512u); /* 50 % */
     uint32_t k;
     uint8_t saw_ramp = 0u;
     (void)state;
-    egrfw_ident_cfg_default(&c);
-    c.procedures = EGRFW_IDENT_DO_STATIC;
-    c.n_static = 1u;
-    c.static_pct[0] = 50.0f;
-    assert_int_equal(egrfw_ident_init(&id, &c), EGRFW_OK);
-    egrfw_ident_start(&id);
+    start_static_at_50(&id);
     assert_int_equal(id.phase, EGRFW_IDENT_PH_STATIC);
     for (k = 0u; k < 40000u && !egrfw_ident_finished(&id); k++) {
         egrfw_ident_step(&id, &in, &out);
@@ -119,7 +125,7 @@ static void test_ident_ramp_without_breakaway(void **state)
             assert_int_equal(id.code, 40004u);
             assert_true(id.ramp_active == 1u);
         }
-        assert_true(id.i_ref_A <= c.current_loop.i_max_A);
+        assert_true(id.i_ref_A <= id.cfg.current_loop.i_max_A);
     }
     assert_true(saw_ramp);
     assert_int_equal(id.phase, EGRFW_IDENT_PH_ABORTED);
@@ -130,18 +136,12 @@ static void test_ident_ramp_without_breakaway(void **state)
 
 static void test_ident_breakaway_then_closing_ramp(void **state)
 {
-    egrfw_ident_cfg_t c;
     egrfw_ident_t id;
     egrfw_outputs_t out;
     egrfw_inputs_t in = t_still_at(512u);
     uint32_t k;
     (void)state;
-    egrfw_ident_cfg_default(&c);
-    c.procedures = EGRFW_IDENT_DO_STATIC;
-    c.n_static = 1u;
-    c.static_pct[0] = 50.0f;
-    assert_int_equal(egrfw_ident_init(&id, &c), EGRFW_OK);
-    egrfw_ident_start(&id);
+    start_static_at_50(&id);
     for (k = 0u; k < 60000u && !egrfw_ident_finished(&id); k++) {
         /* toy valve: breaks away opening at 10 A, closing at -4 A (moves 1 % then sticks) */
         if (id.sub == EGRFW_IDENT_SUB_RAMP_OPEN && id.i_ref_A > 10.0f) {
@@ -159,18 +159,12 @@ static void test_ident_breakaway_then_closing_ramp(void **state)
 
 static void test_ident_end_stop_aborts(void **state)
 {
-    egrfw_ident_cfg_t c;
     egrfw_ident_t id;
     egrfw_outputs_t out;
     egrfw_inputs_t in = t_still_at(512u);
     uint32_t k;
     (void)state;
-    egrfw_ident_cfg_default(&c);
-    c.procedures = EGRFW_IDENT_DO_STATIC;
-    c.n_static = 1u;
-    c.static_pct[0] = 50.0f;
-    assert_int_equal(egrfw_ident_init(&id, &c), EGRFW_OK);
-    egrfw_ident_start(&id);
+    start_static_at_50(&id);
     for (k = 0u; k < 40000u && !egrfw_ident_finished(&id); k++) {
         if (id.sub == EGRFW_IDENT_SUB_RAMP_OPEN && id.i_ref_A > 10.0f) {
             in.pos_adc = 1012u; /* the valve jumped onto the open stop */
