@@ -3,10 +3,26 @@ project(egrctl LANGUAGES C)
 
 set(CMAKE_C_STANDARD 99)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+# Hidden symbols inside the extension: calls between plant, SIL and firmware
+# are not interposable, so LTO may inline them (about 2x on the hot loop).
+set(CMAKE_C_VISIBILITY_PRESET hidden)
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 set(CMAKE_C_FLAGS_RELEASE "-O2")
+# Host library only (the target build is firmware/target/): AVX2 + FMA where
+# the build machine runs them, about 1.3x on the plant. Not -march=native:
+# valgrind, which bench/ uses, does not decode AVX-512.
+option(EGR_X86_V3 "build the host library for x86-64-v3 when this CPU supports it" ON)
+if(EGR_X86_V3 AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  include(CheckCSourceRuns)
+  set(CMAKE_REQUIRED_FLAGS "-march=x86-64-v3")
+  check_c_source_runs("int main(void) { __builtin_cpu_init(); return !(__builtin_cpu_supports(\"avx2\") && __builtin_cpu_supports(\"fma\") && __builtin_cpu_supports(\"bmi2\")); }" EGR_HAS_X86_V3)
+  unset(CMAKE_REQUIRED_FLAGS)
+  if(EGR_HAS_X86_V3)
+    add_compile_options(-march=x86-64-v3)
+  endif()
+endif()
 # The closed loop crosses plant, SIL and firmware every 50 us: link-time
 # inlining across them is worth about 30 % of the instructions.
 include(CheckIPOSupported)

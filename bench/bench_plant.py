@@ -108,12 +108,11 @@ def python_run(valve: egrctl.Valve, duty: np.ndarray, position_pct: float) -> np
 
 def c_run(valve: egrctl.Valve, duty: np.ndarray, position_pct: float) -> Callable[[], None]:
     model = c_model(valve)
-    rec = ffi.new("egr_plant_record_t *")  # all NULL: nothing recorded
     d = ffi.cast("double *", ffi.from_buffer(duty))
 
     def run() -> None:
         state = c_state(model, position_pct, 0)
-        lib.egr_plant_run_open_loop(model, state, duty.size, d, ffi.NULL, rec)
+        lib.egr_plant_run_open_loop(model, state, duty.size, d, ffi.NULL, ffi.NULL)  # nothing recorded
 
     return run
 

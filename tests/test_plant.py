@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 import egrctl
-from egrctl.plant import PERIOD_S, c_model, derived
+from egrctl._native import ffi, lib
+from egrctl.plant import PERIOD_S, c_model, c_state, derived, new_record
 from egrctl.valve import default_valve
 
 
@@ -127,6 +128,28 @@ def test_substeps_4_vs_8_agree(valve):
     assert abs(a - b) <= 0.2
     assert np.max(np.abs(runs[4]["position_pct"] - runs[8]["position_pct"])) <= 0.5
     assert 0.0 < a < 100.0
+
+
+def run_with_fast_paths(valve, duty, fast_paths):
+    m = c_model(valve)
+    m.fast_paths = fast_paths
+    s = c_state(m, 20.0, 0)
+    rec = new_record(duty.size)
+    d = np.ascontiguousarray(duty, dtype=float)
+    lib.egr_plant_run_open_loop(m, s, d.size, ffi.cast("double *", ffi.from_buffer(d)), ffi.NULL, rec.c)
+    return rec.arrays
+
+
+def test_whole_period_shortcuts_match_every_substep(valve):
+    """The stuck and the fast-sliding whole-period paths give what stepping every sub-step gives."""
+    t = np.arange(int(1.0 / PERIOD_S)) * PERIOD_S
+    duty = np.concatenate([stick_slip_duty(valve), 0.6 * np.sign(np.sin(2 * math.pi * t / 0.25))])
+    fast, slow = (run_with_fast_paths(valve, duty, f) for f in (1, 0))
+    moving = np.abs(slow["speed_rpm"]) > 100.0
+    assert np.count_nonzero(moving) > 5000 and np.count_nonzero(slow["stuck"]) > 5000
+    assert np.max(np.abs(fast["position_pct"] - slow["position_pct"])) <= 1e-5
+    assert np.max(np.abs(fast["current_A"] - slow["current_A"])) <= 1e-4  # A, of a 20 A range
+    assert np.array_equal(fast["stuck"], slow["stuck"])
 
 
 @pytest.mark.parametrize("duty,stop", [(1.0, 100.0), (-1.0, 0.0)])

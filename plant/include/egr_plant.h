@@ -63,6 +63,9 @@ typedef struct {
     double ws_radps, ws_cut;/* Stribeck scale and |w| beyond which exp() < 1e-16 */
     double inv_ws, inv_n;   /* 1/ws, 1/gear_ratio */
     double Ad[3][3], Bd[3][2]; /* exact ZOH of [i, w, theta] with inputs [v, T] */
+    double AdP[3][3], BdP[3][2]; /* the same over a whole period (= sub-step ZOH ^ substeps) */
+    double ws_fast;         /* |w| above which a whole period slides at the Coulomb level */
+    int32_t fast_paths;     /* 1 (default): whole-period stuck and sliding shortcuts; 0: every sub-step */
     double ai, bi;          /* stuck current update: i' = ai i + bi v */
     double ai_period, bi_period; /* the same over a whole period */
     double pos_beta, speed_beta; /* per-period first-order lag factors */
@@ -88,6 +91,7 @@ typedef struct {
     double speed_filt;      /* bench speed sensor lag state (rad/s) */
     uint64_t rng[2];
     int32_t slips;          /* stick-to-slip transitions so far */
+    uint32_t kin_periods;   /* periods that moved sin/cos incrementally (renormalisation clock) */
 } egr_plant_state_t;
 
 /* One sample of what the sensors show to the controller. */
@@ -99,7 +103,9 @@ typedef struct {
     double speed_meas_radps;
 } egr_plant_sensors_t;
 
-/* Output arrays of a run, one element per control period; any may be NULL. */
+/* Output arrays of a run, one element per control period. A run takes a
+ * NULL record (nothing recorded) or one with every channel set: the loop
+ * stores without per-channel tests. */
 typedef struct {
     double *t;
     double *current_A;
@@ -124,7 +130,7 @@ void egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s,
 /* Sample the sensors (draws the current noise). */
 void egr_plant_sense(const egr_plant_model_t *m, egr_plant_state_t *s,
                      egr_plant_sensors_t *out);
-/* Store sample k of the record (state at the start of period k). */
+/* Store sample k of the record (state at the start of period k); every channel set. */
 void egr_plant_record(const egr_plant_model_t *m, const egr_plant_state_t *s,
                       const egr_plant_sensors_t *sens, const egr_plant_record_t *rec,
                       size_t k);

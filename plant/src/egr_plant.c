@@ -136,7 +136,7 @@ static double spring_el_from(const egr_plant_model_t *m, double s_phi, double c_
 }
 
 /* Spring torque, its slope d/dtheta and the static capacity from sin/cos. */
-static void kin_torques(const egr_plant_model_t *m, egr_plant_state_t *s)
+static inline void kin_torques(const egr_plant_model_t *m, egr_plant_state_t *s)
 {
     double xx = m->r_m * (m->cos_thL0 - s->c_phi) + m->x0_m;
     s->spring_el = m->spring_gain * s->s_phi * xx;
@@ -152,22 +152,24 @@ static void kin_exact(const egr_plant_model_t *m, egr_plant_state_t *s)
     kin_torques(m, s);
 }
 
-/* Rotate (s, c) by a small angle d (Taylor, exact to round-off for |d| < 1e-2). */
-static void rotate(double *sp, double *cp, double d)
+/* Rotate (s, c) by a small angle d (Taylor, exact to round-off for
+ * |d| <= ROTATE_MAX: the first omitted terms are d^5/120 and d^6/720). */
+#define ROTATE_MAX 1e-3
+static inline void rotate(double *sp, double *cp, double d)
 {
     double d2 = d * d;
     /* multiplications only: a division by 6 or 12 is not folded without -ffast-math */
-    double sd = d * (1.0 - d2 * (1.0 / 6.0) * (1.0 - d2 * (1.0 / 20.0)));
-    double cd = 1.0 - d2 * 0.5 * (1.0 - d2 * (1.0 / 12.0) * (1.0 - d2 * (1.0 / 30.0)));
+    double sd = d * (1.0 - d2 * (1.0 / 6.0));
+    double cd = 1.0 - d2 * 0.5 * (1.0 - d2 * (1.0 / 12.0));
     double s = *sp, c = *cp;
     *sp = s * cd + c * sd;
     *cp = c * cd - s * sd;
 }
 
-static void kin_move(const egr_plant_model_t *m, egr_plant_state_t *s, double dtheta)
+static inline void kin_move(const egr_plant_model_t *m, egr_plant_state_t *s, double dtheta)
 {
     double d = dtheta * m->inv_n;
-    if (fabs(d) > 1e-2) {
+    if (fabs(d) > ROTATE_MAX) {
         kin_exact(m, s);
         return;
     }
@@ -263,6 +265,19 @@ int egr_plant_model_init(egr_plant_model_t *m, const egr_plant_params_t *p,
         m->Bd[r][0] = e[r][3];
         m->Bd[r][1] = e[r][4];
     }
+    for (int r = 0; r < 5; r++)
+        for (int k = 0; k < 5; k++) a[r][k] *= substeps;
+    expm5(a, e);
+    for (int r = 0; r < 3; r++) {
+        for (int k = 0; k < 3; k++) m->AdP[r][k] = e[r][k];
+        m->BdP[r][0] = e[r][3];
+        m->BdP[r][1] = e[r][4];
+    }
+    /* Bound on how far |w| can dip below the chord between its period end
+     * values (|d2w/dt2| <= kt/J |di/dt|, |L di/dt| <= 2 vbat), times 4. */
+    m->ws_fast = m->ws_cut + 4.0 * p->kt_Nm_per_A / p->J_kgm2 * 2.0 * p->vbat_V / p->L_H *
+                                 period_s * period_s / 8.0;
+    m->fast_paths = 1;
     m->ai = exp(-m->h * p->R_ohm / p->L_H);
     m->bi = (1.0 - m->ai) / p->R_ohm;
     m->ai_period = exp(-period_s * p->R_ohm / p->L_H);
@@ -299,6 +314,14 @@ static inline void lin_step(const egr_plant_model_t *m, double i, double w, doub
     out[0] = m->Ad[0][0] * i + m->Ad[0][1] * w + m->Bd[0][0] * v + m->Bd[0][1] * tn;
     out[1] = m->Ad[1][0] * i + m->Ad[1][1] * w + m->Bd[1][0] * v + m->Bd[1][1] * tn;
     out[2] = th + m->Ad[2][0] * i + m->Ad[2][1] * w + m->Bd[2][0] * v + m->Bd[2][1] * tn;
+}
+
+static inline void lin_period(const egr_plant_model_t *m, double i, double w, double th,
+                              double v, double tn, double out[3])
+{
+    out[0] = m->AdP[0][0] * i + m->AdP[0][1] * w + m->BdP[0][0] * v + m->BdP[0][1] * tn;
+    out[1] = m->AdP[1][0] * i + m->AdP[1][1] * w + m->BdP[1][0] * v + m->BdP[1][1] * tn;
+    out[2] = th + m->AdP[2][0] * i + m->AdP[2][1] * w + m->BdP[2][0] * v + m->BdP[2][1] * tn;
 }
 
 static int clamp_stops(const egr_plant_model_t *m, egr_plant_state_t *s)
@@ -368,6 +391,30 @@ static void slip_substep(const egr_plant_model_t *m, egr_plant_state_t *s, doubl
     s->spring_Nm = s->spring_el + dir * tcol * s->s_phi;
 }
 
+/* Whole-period slide: when |w| stays above the Stribeck region at both ends
+ * (and so, by ws_fast, in between), the friction level is exactly Tc for
+ * every sub-step and the sub-step ZOHs compose into the period ZOH. The
+ * spring torque, linear in theta to ~1e-6 over a period, is held at the
+ * period midpoint. Returns 0, changing nothing, when the period is not such. */
+static int slide_period(const egr_plant_model_t *m, egr_plant_state_t *s, double v, double tl)
+{
+    const double w0 = s->w, th0 = s->theta, dir = w0 > 0.0 ? 1.0 : -1.0;
+    if (w0 * dir < m->ws_fast) return 0;
+    const double tcol = m->p.spring_coulomb_Nm, dth = 0.5 * w0 * m->period_s;
+    double tn = dir * (m->p.Tc_Nm + tcol * (s->s_phi + s->c_phi * dth * m->inv_n)) +
+                s->spring_el + s->dspring * dth + tl;
+    double x1[3];
+    lin_period(m, s->i, w0, th0, v, tn, x1);
+    if (x1[1] * dir < m->ws_fast || x1[2] < 0.0 || x1[2] > m->theta_max) return 0;
+    s->i = x1[0];
+    s->w = x1[1];
+    s->theta = x1[2];
+    kin_move(m, s, x1[2] - th0);
+    s->friction_Nm = dir * m->p.Tc_Nm + m->p.B_Nm_s_per_rad * s->w;
+    s->spring_Nm = s->spring_el + dir * tcol * s->s_phi;
+    return 1;
+}
+
 static void stuck_substep(const egr_plant_model_t *m, egr_plant_state_t *s, double v, double tl)
 {
     double ta = m->p.kt_Nm_per_A * s->i - s->spring_el - tl;
@@ -416,7 +463,8 @@ void egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s, double dut
     if (duty < -1.0) duty = -1.0;
     if (duty != duty) duty = 0.0;
     const double v = duty * m->p.vbat_V;
-    if (s->stuck && m->p.friction_model != EGR_FRICTION_LUGRE) {
+    const int karnopp = m->p.friction_model != EGR_FRICTION_LUGRE;
+    if (m->fast_paths && karnopp && s->stuck) {
         /* Stuck for the whole period if the applied torque is inside the
          * capacity at both ends: i(t) is monotonic over the period, so this
          * is exactly the sub-step-by-sub-step check, at a fraction of the cost. */
@@ -435,15 +483,20 @@ void egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s, double dut
             return;
         }
     }
-    for (int k = 0; k < m->substeps; k++) {
-        if (m->p.friction_model == EGR_FRICTION_LUGRE) lugre_substep(m, s, v, TL_Nm);
-        else if (s->stuck) stuck_substep(m, s, v, TL_Nm);
-        else slip_substep(m, s, v, TL_Nm);
+    if (!(m->fast_paths && karnopp && !s->stuck && slide_period(m, s, v, TL_Nm))) {
+        for (int k = 0; k < m->substeps; k++) {
+            if (!karnopp) lugre_substep(m, s, v, TL_Nm);
+            else if (s->stuck) stuck_substep(m, s, v, TL_Nm);
+            else slip_substep(m, s, v, TL_Nm);
+        }
     }
-    /* keep the incremental sin/cos on the unit circle */
-    double n = 1.5 - 0.5 * (s->s_phi * s->s_phi + s->c_phi * s->c_phi);
-    s->s_phi *= n;
-    s->c_phi *= n;
+    /* keep the incremental sin/cos on the unit circle: a rotation drifts by
+     * ~1e-16, so every 64 periods is plenty and keeps this off the hot chain */
+    if ((++s->kin_periods & 63u) == 0) {
+        double n = 1.5 - 0.5 * (s->s_phi * s->s_phi + s->c_phi * s->c_phi);
+        s->s_phi *= n;
+        s->c_phi *= n;
+    }
     s->t += m->period_s;
     s->pos_true_pct = m->pct_per_m * (m->r_m * (m->cos_thL0 - s->c_phi));
     s->pos_filt_pct = s->pos_true_pct + m->pos_beta * (s->pos_filt_pct - s->pos_true_pct);
@@ -468,18 +521,17 @@ void egr_plant_record(const egr_plant_model_t *m, const egr_plant_state_t *s,
                       const egr_plant_sensors_t *sens, const egr_plant_record_t *rec, size_t k)
 {
     (void)m; /* kept in the signature: records may need model constants */
-    if (rec->t) rec->t[k] = s->t;
-    if (rec->current_A) rec->current_A[k] = s->i;
-    if (rec->theta_rad) rec->theta_rad[k] = s->theta;
-    if (rec->speed_rpm) rec->speed_rpm[k] = s->w * (1.0 / RPM_TO_RADPS);
-    if (rec->position_pct)
-        rec->position_pct[k] = s->pos_true_pct;
-    if (rec->position_meas_pct) rec->position_meas_pct[k] = sens->position_meas_pct;
-    if (rec->stuck) rec->stuck[k] = (uint8_t)s->stuck;
-    if (rec->friction_Nm) rec->friction_Nm[k] = s->friction_Nm;
-    if (rec->spring_Nm) rec->spring_Nm[k] = s->spring_Nm;
-    if (rec->current_meas_A) rec->current_meas_A[k] = sens->current_meas_A;
-    if (rec->speed_meas_rpm) rec->speed_meas_rpm[k] = sens->speed_meas_radps * (1.0 / RPM_TO_RADPS);
+    rec->t[k] = s->t;
+    rec->current_A[k] = s->i;
+    rec->theta_rad[k] = s->theta;
+    rec->speed_rpm[k] = s->w * (1.0 / RPM_TO_RADPS);
+    rec->position_pct[k] = s->pos_true_pct;
+    rec->position_meas_pct[k] = sens->position_meas_pct;
+    rec->stuck[k] = (uint8_t)s->stuck;
+    rec->friction_Nm[k] = s->friction_Nm;
+    rec->spring_Nm[k] = s->spring_Nm;
+    rec->current_meas_A[k] = sens->current_meas_A;
+    rec->speed_meas_rpm[k] = sens->speed_meas_radps * (1.0 / RPM_TO_RADPS);
 }
 
 int egr_plant_run_open_loop(const egr_plant_model_t *m, egr_plant_state_t *s, size_t n,
@@ -488,7 +540,7 @@ int egr_plant_run_open_loop(const egr_plant_model_t *m, egr_plant_state_t *s, si
     egr_plant_sensors_t sens;
     for (size_t k = 0; k < n; k++) {
         egr_plant_sense(m, s, &sens);
-        egr_plant_record(m, s, &sens, rec, k);
+        if (rec) egr_plant_record(m, s, &sens, rec, k);
         egr_plant_step(m, s, duty[k], TL_Nm ? TL_Nm[k] : 0.0);
     }
     return EGR_PLANT_OK;

@@ -23,7 +23,8 @@ typedef struct {
     uint32_t record_every;        /* record every N-th period (>= 1); records hold ceil(n/N) samples */
 } egr_sil_input_t;
 
-/* Firmware-side channels, one element per period; any may be NULL. */
+/* Firmware-side channels, one element per recorded period. egr_sil_run takes
+ * both records NULL (nothing recorded) or both with every channel set. */
 typedef struct {
     double *setpoint_pct;         /* active (clamped) setpoint in the firmware */
     double *pos_fw_pct;           /* position as the firmware reads it */

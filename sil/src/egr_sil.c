@@ -3,17 +3,18 @@
 static void record_fw(const egrfw_ctrl_t *c, const egrfw_outputs_t *fout, const egr_sil_record_t *frec,
                       size_t j)
 {
-    if (frec->setpoint_pct) frec->setpoint_pct[j] = c->setpoint_pct;
-    if (frec->pos_fw_pct) frec->pos_fw_pct[j] = c->pos_pct;
-    if (frec->i_ref_A) frec->i_ref_A[j] = c->i_ref_A;
-    if (frec->duty) frec->duty[j] = fout->enable ? fout->duty : 0.0f;
-    if (frec->flags) frec->flags[j] = c->flags;
-    if (frec->mode) frec->mode[j] = c->mode;
-    if (frec->in_band) frec->in_band[j] = c->in_band;
-    if (frec->ki_eff) frec->ki_eff[j] = c->ki_eff;
+    frec->setpoint_pct[j] = c->setpoint_pct;
+    frec->pos_fw_pct[j] = c->pos_pct;
+    frec->i_ref_A[j] = c->i_ref_A;
+    frec->duty[j] = fout->enable ? fout->duty : 0.0f;
+    frec->flags[j] = c->flags;
+    frec->mode[j] = c->mode;
+    frec->in_band[j] = c->in_band;
+    frec->ki_eff[j] = c->ki_eff;
 }
 
-int egr_sil_run(const egr_plant_model_t *m, egr_plant_state_t *s, egrfw_ctrl_t *c,
+/* flatten: inline the whole period (plant, sensors, firmware) into the loop */
+__attribute__((flatten)) int egr_sil_run(const egr_plant_model_t *m, egr_plant_state_t *s, egrfw_ctrl_t *c,
                 const egr_sil_input_t *in, const egr_plant_record_t *prec,
                 const egr_sil_record_t *frec)
 {
@@ -22,7 +23,7 @@ int egr_sil_run(const egr_plant_model_t *m, egr_plant_state_t *s, egrfw_ctrl_t *
     egrfw_outputs_t fout;
     double last_sp = -1.0;
     const size_t every = in->record_every ? in->record_every : 1;
-    size_t next_rec = 0, j = 0;
+    size_t next_rec = (prec && frec) ? 0 : in->n, j = 0; /* in->n: never record */
     for (size_t k = 0; k < in->n; k++) {
         egr_plant_sense(m, s, &sens);
         fin.pos_adc = (k >= in->adc_fault_from) ? in->adc_fault_value : sens.pos_adc;
