@@ -72,8 +72,10 @@ BAD = [
     (["simulate"], "--setpoint"),
     (["simulate", "--setpoint", "50", "--set", "proposed.ff_open.n=300"], "[0, 255]"),
     (["simulate", "--setpoint", "50", "--set", "adc_at_0pct=70000"], "[0, 65535]"),
-    (["simulate", "--controller", "precision", "--setpoint", "50", "--set", "proposed.kp_A_per_pct=4"],
-     "belongs to the proposed controller"),
+    (
+        ["simulate", "--controller", "precision", "--setpoint", "50", "--set", "proposed.kp_A_per_pct=4"],
+        "belongs to the proposed controller",
+    ),
     (["simulate", "--setpoint", "50", "--set", "proposed.kp_A_per_pct=-4"], "proposed.kp_A_per_pct=-4"),
     (["simulate", "--setpoint", "50", "--set", "pos_divider=0"], "pos_divider=0"),
     (["simulate", "--steps", "0:10,5:30", "--duration", "1"], "after the end of the run"),

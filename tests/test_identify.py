@@ -124,8 +124,12 @@ def test_channel_map_parsing(tmp_path: Path) -> None:
 
 def test_channel_map_separators() -> None:
     want = {"current_A": "I_Mot", "time_s": "Zeit", "duty": "PWM"}
-    for spec in ("current_A=I_Mot,time_s=Zeit,duty=PWM", "current_A=I_Mot time_s=Zeit  duty=PWM",
-                 "current_A=I_Mot, time_s=Zeit,\tduty=PWM", "current_A = I_Mot, time_s = Zeit duty=PWM"):
+    for spec in (
+        "current_A=I_Mot,time_s=Zeit,duty=PWM",
+        "current_A=I_Mot time_s=Zeit  duty=PWM",
+        "current_A=I_Mot, time_s=Zeit,\tduty=PWM",
+        "current_A = I_Mot, time_s = Zeit duty=PWM",
+    ):
         assert parse_channel_map([spec]) == want, spec
     with pytest.raises(EgrctlError, match="not NAME=LOG_NAME"):
         parse_channel_map(["current_A=I_Mot time_s"])
@@ -165,9 +169,15 @@ def test_fig3_speed_axis_labels_do_not_overlap() -> None:
         _log_speed_axis(ax, lo, hi)
         fig.canvas.draw()
         r = fig.canvas.get_renderer()
-        labels = [t for t in ax.get_xticklabels(minor=False) + ax.get_xticklabels(minor=True) if t.get_visible() and t.get_text()]
+        labels = [
+            t
+            for t in ax.get_xticklabels(minor=False) + ax.get_xticklabels(minor=True)
+            if t.get_visible() and t.get_text()
+        ]
         assert 2 <= len(labels) <= 10
-        assert all(t.get_text().replace(".", "").isdigit() for t in labels), [t.get_text() for t in labels]  # plain, no 10^x
+        assert all(t.get_text().replace(".", "").isdigit() for t in labels), [
+            t.get_text() for t in labels
+        ]  # plain, no 10^x
         boxes = sorted((t.get_window_extent(r) for t in labels), key=lambda b: b.x0)
         for a, b in zip(boxes, boxes[1:], strict=False):
             assert a.x1 < b.x0, (lo, hi, [t.get_text() for t in labels])
@@ -183,10 +193,24 @@ def _cli(*args: str) -> subprocess.CompletedProcess:
 
 def test_cli_identify_valve_and_log(tmp_path: Path) -> None:
     js = tmp_path / "id.json"
-    r = _cli("identify", "--valve", str(ROOT / "valves" / "default.toml"), "--json", str(js), "--log-out", str(tmp_path / "bench.csv"))
+    r = _cli(
+        "identify",
+        "--valve",
+        str(ROOT / "valves" / "default.toml"),
+        "--json",
+        str(js),
+        "--log-out",
+        str(tmp_path / "bench.csv"),
+    )
     assert r.returncode == 0, r.stderr
     res = json.loads(js.read_text())
-    for k in ("stribeck_velocity_rpm", "coulomb_friction_A", "static_friction_A", "viscous_gain_A_per_rpm", "spring_map"):
+    for k in (
+        "stribeck_velocity_rpm",
+        "coulomb_friction_A",
+        "static_friction_A",
+        "viscous_gain_A_per_rpm",
+        "spring_map",
+    ):
         assert k in res
     assert set(res["static_friction_A"]) == {"opening", "closing", "by_position"}
     for fig in ("fig2_spring.png", "fig3_friction.png", "fig4_breakaway.png"):
@@ -199,7 +223,16 @@ def test_cli_identify_valve_and_log(tmp_path: Path) -> None:
     raw[0] = raw[0].replace("current_A", "I_Mot").replace("time_s", "Zeit")
     (tmp_path / "canape.csv").write_text("\n".join(raw) + "\n")
     js2 = tmp_path / "log.json"
-    r = _cli("identify", "--log", str(tmp_path / "canape.csv"), "--channel-map", "current_A=I_Mot,time_s=Zeit", "--json", str(js2), "--no-plots")
+    r = _cli(
+        "identify",
+        "--log",
+        str(tmp_path / "canape.csv"),
+        "--channel-map",
+        "current_A=I_Mot,time_s=Zeit",
+        "--json",
+        str(js2),
+        "--no-plots",
+    )
     assert r.returncode == 0, r.stderr
     res2 = json.loads(js2.read_text())
     assert res2["stribeck_velocity_rpm"] == pytest.approx(res["stribeck_velocity_rpm"], rel=1e-3)
@@ -240,7 +273,17 @@ def _bad(tmp_path: Path, names: list[str], data: np.ndarray, expect: str, text: 
         log.write_text(text)
     cal = tmp_path / "cal.toml"
     js = tmp_path / "out" / "out.json"
-    r = _cli("identify", "--log", str(log), "--json", str(js), "--calibration-out", str(cal), "--plots", str(tmp_path / "plots"))
+    r = _cli(
+        "identify",
+        "--log",
+        str(log),
+        "--json",
+        str(js),
+        "--calibration-out",
+        str(cal),
+        "--plots",
+        str(tmp_path / "plots"),
+    )
     line = _one_error(r, expect)
     assert _tree(tmp_path) == ["bad.csv"]  # no JSON, calibration, plots, folders or temporaries
     return line
@@ -275,13 +318,20 @@ def test_bad_csv_rows_are_located_by_file_line(tmp_path: Path, short_csv) -> Non
     lines = _csv_text(names, data)
     short = lines.copy()
     short[10] = ",".join(short[10].split(",")[:-1])  # data row 9, file line 11
-    msg = _bad(tmp_path, names, data, "bad.csv: line 11: 6 values, but the header (line 1) names 7 columns",
-               "\n".join(short) + "\n")
+    msg = _bad(
+        tmp_path,
+        names,
+        data,
+        "bad.csv: line 11: 6 values, but the header (line 1) names 7 columns",
+        "\n".join(short) + "\n",
+    )
     tail = msg.split("bad.csv:", 1)[1]
     assert "usecols" not in tail and "row" not in tail
     text = lines.copy()
     text[42] = text[42].replace(text[42].split(",")[3], "abc", 1)  # file line 43, column duty
-    _bad(tmp_path, names, data, "bad.csv: line 43: value 'abc' of column 'duty' is not a number", "\n".join(text) + "\n")
+    _bad(
+        tmp_path, names, data, "bad.csv: line 43: value 'abc' of column 'duty' is not a number", "\n".join(text) + "\n"
+    )
     # a blank line does not shift the count
     blank = lines[:5] + [""] + lines[5:]
     blank[20] = blank[20] + ",7"  # file line 21
@@ -299,14 +349,19 @@ def test_bad_log_missing_phase_or_speed(tmp_path: Path, short_csv) -> None:
     msg = _bad(tmp_path, [n for n in names if n != "phase"], np.delete(data, k, axis=1), "needs channel 'phase'")
     assert "segmented" in msg and "procedure step code" in msg
     k = names.index("speed_rpm")
-    msg = _bad(tmp_path, [n for n in names if n != "speed_rpm"], np.delete(data, k, axis=1), "needs channel 'speed_rpm'")
+    msg = _bad(
+        tmp_path, [n for n in names if n != "speed_rpm"], np.delete(data, k, axis=1), "needs channel 'speed_rpm'"
+    )
     assert "bench speed sensor" in msg
 
 
 def test_channel_map_two_channels_one_column(tmp_path: Path, short_csv) -> None:
     names, data = short_csv
     log = _write(tmp_path / "log.csv", names, data)
-    for spec, pair in (("current_A=time_s", "'current_A' and 'time_s'"), ("duty=PWM,vbat_V=PWM", "'duty' and 'vbat_V'")):
+    for spec, pair in (
+        ("current_A=time_s", "'current_A' and 'time_s'"),
+        ("duty=PWM,vbat_V=PWM", "'duty' and 'vbat_V'"),
+    ):
         r = _cli("identify", "--log", str(log), "--channel-map", spec, "--json", str(tmp_path / "o" / "x.json"))
         line = _one_error(r, f"{pair} both read log column")
         assert "non-physical" not in line
@@ -334,13 +389,24 @@ def test_mdf_multirate_groups_and_channel_map(tmp_path: Path) -> None:
     _, log, an = _identified("default")
     t = log["time_s"]
     mdf = MDF(version="4.10")
-    fast = [Signal(log[k], t, name=n) for k, n in (("current_A", "I_Mot"), ("duty", "PWM"), ("vbat_V", "UBatt"), ("speed_rpm", "n_Mot"), ("phase", "IdStep"))]
+    fast = [
+        Signal(log[k], t, name=n)
+        for k, n in (
+            ("current_A", "I_Mot"),
+            ("duty", "PWM"),
+            ("vbat_V", "UBatt"),
+            ("speed_rpm", "n_Mot"),
+            ("phase", "IdStep"),
+        )
+    ]
     mdf.append(fast)
     mdf.append([Signal(log["position_pct"][::2], t[::2], name="Pos_Act")])  # 1 kHz group
     p = tmp_path / "canape.mf4"
     mdf.save(str(p), overwrite=True)
     mdf.close()
-    cmap = parse_channel_map(["current_A=I_Mot,duty=PWM,vbat_V=UBatt,speed_rpm=n_Mot,phase=IdStep,position_pct=Pos_Act"])
+    cmap = parse_channel_map(
+        ["current_A=I_Mot,duty=PWM,vbat_V=UBatt,speed_rpm=n_Mot,phase=IdStep,position_pct=Pos_Act"]
+    )
     back = read_log(p, cmap, i_max_A=20.0)
     assert back["position_pct"].size == back["current_A"].size == t.size
     r = analyse(back, source=str(p))["result"]
@@ -376,12 +442,28 @@ def test_failed_valve_run_leaves_nothing(tmp_path: Path) -> None:
     _one_error(_cli("identify", "--valve", VALVE, "--json", str(tmp_path / "x.json")), "x_calibration.toml")
     assert _tree(tmp_path) == ["x_calibration.toml"]
     # a bad --log-out suffix: refused before any folder is made
-    r = _cli("identify", "--valve", VALVE, "--json", str(tmp_path / "r" / "id.json"), "--log-out", str(tmp_path / "r" / "b.txt"))
+    r = _cli(
+        "identify",
+        "--valve",
+        VALVE,
+        "--json",
+        str(tmp_path / "r" / "id.json"),
+        "--log-out",
+        str(tmp_path / "r" / "b.txt"),
+    )
     _one_error(r, "unknown log format '.txt'")
     assert not (tmp_path / "r").exists()
     # the plots folder can not be created: fails before the bench run, nothing left
     (tmp_path / "file").write_text("")
-    r = _cli("identify", "--valve", VALVE, "--json", str(tmp_path / "p" / "id.json"), "--plots", str(tmp_path / "file" / "plots"))
+    r = _cli(
+        "identify",
+        "--valve",
+        VALVE,
+        "--json",
+        str(tmp_path / "p" / "id.json"),
+        "--plots",
+        str(tmp_path / "file" / "plots"),
+    )
     _one_error(r, "cannot create folder")
     assert _tree(tmp_path) == ["file", "x_calibration.toml"]
 

@@ -22,8 +22,21 @@ def run_cli(*args: str) -> subprocess.CompletedProcess:
 @pytest.fixture(scope="module")
 def mini(tmp_path_factory):
     out = tmp_path_factory.mktemp("sweep")
-    r = run_cli("sweep", "--tolerances", str(TOL), "--controllers", "conventional,proposed,precision",
-                "--n", "12", "--seed", "5", "--out", str(out), "--jobs", "2")
+    r = run_cli(
+        "sweep",
+        "--tolerances",
+        str(TOL),
+        "--controllers",
+        "conventional,proposed,precision",
+        "--n",
+        "12",
+        "--seed",
+        "5",
+        "--out",
+        str(out),
+        "--jobs",
+        "2",
+    )
     assert r.returncode == 0, r.stderr
     return out, json.loads((out / "summary.json").read_text()), r
 
@@ -37,8 +50,16 @@ def test_shipped_tolerances_cover_the_issue_ranges():
     assert tol["vbat_V"] == pytest.approx((9, 16))
     assert tol["pos_lag_s"] == pytest.approx((0.5e-3, 2e-3))
     assert tol["current_offset_A"] == pytest.approx((-0.1, 0.1))
-    for k in ("Tc_Nm", "ws_rpm", "B_Nm_s_per_rad", "spring_stiffness_N_per_mm", "spring_preload_mm",
-              "kt_Nm_per_A", "R_ohm", "L_H"):
+    for k in (
+        "Tc_Nm",
+        "ws_rpm",
+        "B_Nm_s_per_rad",
+        "spring_stiffness_N_per_mm",
+        "spring_preload_mm",
+        "kt_Nm_per_A",
+        "R_ohm",
+        "L_H",
+    ):
         assert k in tol
     a = draw_variants(nom, tol, 5, 3)
     assert a == draw_variants(nom, tol, 5, 3)
@@ -51,8 +72,14 @@ def test_mini_sweep_pass_rates(mini):
     assert set(summ) == {"conventional", "proposed", "precision"}
     for c in summ.values():
         assert c["n"] == 12
-        for k in ("pass_rate", "hunting_rate", "worst_abs_error_pct", "settling_time_s", "n_infeasible",
-                  "pass_rate_feasible"):
+        for k in (
+            "pass_rate",
+            "hunting_rate",
+            "worst_abs_error_pct",
+            "settling_time_s",
+            "n_infeasible",
+            "pass_rate_feasible",
+        ):
             assert k in c
         assert set(c["worst_abs_error_pct"]) == {"p50", "p95", "p99", "max"}
     # the paper's controllers hunt or stay off target on every variant
@@ -73,8 +100,11 @@ def test_breakaway_feasibility():
     nom = default_valve()
     assert breakaway_margin_Nm(nom) < 0  # the default valve opens at 20 A everywhere
     p = nom.params
-    weak = nom.with_params(Ts_Nm=1.3 * p["Ts_Nm"], spring_stiffness_N_per_mm=1.2 * p["spring_stiffness_N_per_mm"],
-                           spring_preload_mm=1.2 * p["spring_preload_mm"])
+    weak = nom.with_params(
+        Ts_Nm=1.3 * p["Ts_Nm"],
+        spring_stiffness_N_per_mm=1.2 * p["spring_stiffness_N_per_mm"],
+        spring_preload_mm=1.2 * p["spring_preload_mm"],
+    )
     assert breakaway_margin_Nm(weak) > 0  # Ts +30 % with spring +20 %: no breakaway at 95 %
 
 

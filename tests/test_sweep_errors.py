@@ -17,8 +17,17 @@ def one_line_error(r, words):
 
 
 def test_bad_scheduler_address(tmp_path):
-    r = run("sweep", "--tolerances", "valves/tolerances.toml", "--n", "2", "--out", str(tmp_path / "o"),
-            "--scheduler", "garbage")
+    r = run(
+        "sweep",
+        "--tolerances",
+        "valves/tolerances.toml",
+        "--n",
+        "2",
+        "--out",
+        str(tmp_path / "o"),
+        "--scheduler",
+        "garbage",
+    )
     one_line_error(r, "--scheduler")
     assert not (tmp_path / "o").exists()
 
@@ -26,8 +35,18 @@ def test_bad_scheduler_address(tmp_path):
 def test_unwritable_output_fails_before_the_run_and_leaves_nothing(tmp_path):
     out = tmp_path / "o"
     (out / "variants.json").mkdir(parents=True)
-    r = run("sweep", "--tolerances", "valves/tolerances.toml", "--n", "2", "--out", str(out), "--quiet",
-            "--controllers", "proposed")
+    r = run(
+        "sweep",
+        "--tolerances",
+        "valves/tolerances.toml",
+        "--n",
+        "2",
+        "--out",
+        str(out),
+        "--quiet",
+        "--controllers",
+        "proposed",
+    )
     one_line_error(r, "is a folder")
     assert sorted(p.name for p in out.iterdir()) == ["variants.json"]
 

@@ -86,7 +86,9 @@ def move_bound(valve: Valve, from_pct: float, to_pct: float) -> dict[str, Any]:
         if (pos - to_pct) * sign >= 0.0 or pos <= 0.0 and sign < 0 or pos >= 100.0 and sign > 0:
             break
     else:
-        raise EgrctlError(f"the valve cannot reach {to_pct:g} % from {from_pct:g} % within {MAX_MOVE_S:g} s at full current")
+        raise EgrctlError(
+            f"the valve cannot reach {to_pct:g} % from {from_pct:g} % within {MAX_MOVE_S:g} s at full current"
+        )
 
     def stop(k: int) -> tuple[float, float]:
         return _brake(model, states[k], p, sign, k * PERIOD_S)

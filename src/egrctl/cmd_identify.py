@@ -82,16 +82,32 @@ def cmd_identify(args: argparse.Namespace) -> int:
 
 
 def register(sub: Any) -> None:
-    p = sub.add_parser("identify", help="identify friction and spring: SIL bench run (--valve) or a recorded log (--log)")
-    p.add_argument("--valve", dest="valve_file", default=None, help="valve TOML: run the bench procedures in SIL (also the i_max for the unit check of --log)")
+    p = sub.add_parser(
+        "identify", help="identify friction and spring: SIL bench run (--valve) or a recorded log (--log)"
+    )
+    p.add_argument(
+        "--valve",
+        dest="valve_file",
+        default=None,
+        help="valve TOML: run the bench procedures in SIL (also the i_max for the unit check of --log)",
+    )
     p.add_argument("--log", default=None, help="recorded bench log (.csv or .mf4) to analyse")
-    p.add_argument("--channel-map", action="append", default=None, metavar="MAP",
-                   help="maps log channels onto time_s, current_A, position_pct, duty, vbat_V, speed_rpm, phase: "
-                   "NAME=LOG_NAME pairs separated by commas and/or spaces (quote the argument), e.g. "
-                   "'current_A=I_Mot,time_s=Zeit', or a TOML file of NAME = \"LOG_NAME\" lines (optionally under "
-                   "[channels]; use it for log names with spaces or commas); repeatable")
+    p.add_argument(
+        "--channel-map",
+        action="append",
+        default=None,
+        metavar="MAP",
+        help="maps log channels onto time_s, current_A, position_pct, duty, vbat_V, speed_rpm, phase: "
+        "NAME=LOG_NAME pairs separated by commas and/or spaces (quote the argument), e.g. "
+        "'current_A=I_Mot,time_s=Zeit', or a TOML file of NAME = \"LOG_NAME\" lines (optionally under "
+        "[channels]; use it for log names with spaces or commas); repeatable",
+    )
     p.add_argument("--json", required=True, help="output JSON with the DESIGN section 6 keys")
-    p.add_argument("--log-out", default=None, help="bench log written by a --valve run (.mf4 or .csv; default <json stem>_bench.mf4)")
+    p.add_argument(
+        "--log-out",
+        default=None,
+        help="bench log written by a --valve run (.mf4 or .csv; default <json stem>_bench.mf4)",
+    )
     p.add_argument("--calibration-out", default=None, help="calibration TOML (default <json stem>_calibration.toml)")
     p.add_argument("--plots", default=None, help="folder for the Figs. 2-4 plots (default <json stem>_plots)")
     p.add_argument("--no-plots", action="store_true", help="skip the plots")

@@ -92,7 +92,10 @@ def run_bench(valve: Valve, seed: int = 0, max_s: float = 300.0, **overrides: fl
     lib.egrfw_ident_start(ident)
     n_max = int(max_s / PERIOD_S)
     rows = n_max // LOG_DECIM + 1
-    arrs = {k: np.zeros(rows) for k in ("time_s", "current_A", "position_pct", "duty", "vbat_V", "speed_rpm", "position_true_pct")}
+    arrs = {
+        k: np.zeros(rows)
+        for k in ("time_s", "current_A", "position_pct", "duty", "vbat_V", "speed_rpm", "position_true_pct")
+    }
     arrs["phase"] = np.zeros(rows, dtype=np.uint32)
     log_c = ffi.new("egr_sil_ident_log_t *")
     for k, a in arrs.items():
@@ -180,11 +183,25 @@ def _stribeck(log: dict[str, np.ndarray], cd: _Codes, lo: float, hi: float) -> d
             grid = np.linspace(max(1.0, w[0] * 0.5), w[-1], 200001)
             model = c + b * grid + amp * np.exp(-((grid / ws) ** 2))
             w_str = float(grid[np.argmin(model)])
-            return {"stribeck_velocity_rpm": w_str, "points_rpm": w, "points_A": f, "fit": (c, b, amp, ws), "raw_minimum_rpm": w_min_raw}
-    return {"stribeck_velocity_rpm": w_min_raw, "points_rpm": w, "points_A": f, "fit": None, "raw_minimum_rpm": w_min_raw}
+            return {
+                "stribeck_velocity_rpm": w_str,
+                "points_rpm": w,
+                "points_A": f,
+                "fit": (c, b, amp, ws),
+                "raw_minimum_rpm": w_min_raw,
+            }
+    return {
+        "stribeck_velocity_rpm": w_min_raw,
+        "points_rpm": w,
+        "points_A": f,
+        "fit": None,
+        "raw_minimum_rpm": w_min_raw,
+    }
 
 
-def _binned(log: dict[str, np.ndarray], sel: np.ndarray, edges: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _binned(
+    log: dict[str, np.ndarray], sel: np.ndarray, edges: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Mean current and dpos/dtheta (% per rad) per position bin of one steady pass."""
     pos = log["position_pct"][sel]
     cur = log["current_A"][sel]
@@ -283,7 +300,14 @@ def _viscous(log: dict[str, np.ndarray], cd: _Codes, sp: dict[str, Any]) -> dict
     B = (f2 - f1) / (w2 - w1)
     col_w = float(np.mean(_col(sp, np.linspace(wlo, whi, 50))))
     tc = 0.5 * ((f1 - B * w1) + (f2 - B * w2)) - col_w
-    return {"B": float(B), "Tc": float(tc), "w": (float(w1), float(w2)), "F": (float(f1), float(f2)), "window_pct": (wlo, whi), "spring_coulomb_A": col_w}
+    return {
+        "B": float(B),
+        "Tc": float(tc),
+        "w": (float(w1), float(w2)),
+        "F": (float(f1), float(f2)),
+        "window_pct": (wlo, whi),
+        "spring_coulomb_A": col_w,
+    }
 
 
 def _static(log: dict[str, np.ndarray], cd: _Codes, sp: dict[str, Any]) -> dict[str, Any]:
@@ -330,9 +354,20 @@ def analyse(log: dict[str, np.ndarray], points: np.ndarray = TABLE_POINTS, sourc
         )
     cd = _codes(log)
     present = set(np.unique(cd.phase).tolist())
-    missing = [n for ph, n in ((PH_STRIBECK, "Stribeck sweep"), (PH_SPRING, "spring map"), (PH_VISCOUS, "100/300 rpm"), (PH_STATIC, "static friction")) if ph not in present]
+    missing = [
+        n
+        for ph, n in (
+            (PH_STRIBECK, "Stribeck sweep"),
+            (PH_SPRING, "spring map"),
+            (PH_VISCOUS, "100/300 rpm"),
+            (PH_STATIC, "static friction"),
+        )
+        if ph not in present
+    ]
     if missing:
-        raise EgrctlError(f"{source}: log too short or incomplete: no {', '.join(missing)} procedure in the phase channel")
+        raise EgrctlError(
+            f"{source}: log too short or incomplete: no {', '.join(missing)} procedure in the phase channel"
+        )
     strb = _stribeck(log, cd, 40.0, 60.0)
     sp = _spring(log, cd)
     vis = _viscous(log, cd, sp)
@@ -352,9 +387,17 @@ def analyse(log: dict[str, np.ndarray], points: np.ndarray = TABLE_POINTS, sourc
         stribeck_velocity_rpm=strb["stribeck_velocity_rpm"],
         source=f"identified from {source}",
     )
-    for v in (cal.static_friction_opening_A, cal.static_friction_closing_A, cal.coulomb_friction_A, B, cal.stribeck_velocity_rpm):
+    for v in (
+        cal.static_friction_opening_A,
+        cal.static_friction_closing_A,
+        cal.coulomb_friction_A,
+        B,
+        cal.stribeck_velocity_rpm,
+    ):
         if not (math.isfinite(v) and v >= 0):
-            raise EgrctlError(f"{source}: the analysis gave a non-physical value ({v:.4g}); is the log a complete bench run?")
+            raise EgrctlError(
+                f"{source}: the analysis gave a non-physical value ({v:.4g}); is the log a complete bench run?"
+            )
     result = {
         "stribeck_velocity_rpm": cal.stribeck_velocity_rpm,
         "coulomb_friction_A": cal.coulomb_friction_A,
@@ -401,7 +444,11 @@ def true_values(valve: Valve, points: np.ndarray = TABLE_POINTS) -> dict[str, An
         "coulomb_friction_A": cal.coulomb_friction_A,
         "static_friction_A": {"opening": cal.static_friction_opening_A, "closing": cal.static_friction_closing_A},
         "viscous_gain_A_per_rpm": cal.viscous_gain_A_per_rpm,
-        "spring_map": {"position_pct": cal.position_pct.tolist(), "opening_A": cal.spring_opening_A.tolist(), "closing_A": cal.spring_closing_A.tolist()},
+        "spring_map": {
+            "position_pct": cal.position_pct.tolist(),
+            "opening_A": cal.spring_opening_A.tolist(),
+            "closing_A": cal.spring_closing_A.tolist(),
+        },
     }
 
 

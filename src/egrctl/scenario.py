@@ -50,8 +50,16 @@ def run_staircase(
     steps = [(i * HOLD_S, float(x)) for i, x in enumerate(levels[1:])]
     if bounds is None:
         bounds = staircase_bounds(valve, levels)
-    r = simulate(valve, controller, steps, duration=len(steps) * HOLD_S, from_pct=levels[0],
-                 options=options, calibration=calibration, seed=seed)
+    r = simulate(
+        valve,
+        controller,
+        steps,
+        duration=len(steps) * HOLD_S,
+        from_pct=levels[0],
+        options=options,
+        calibration=calibration,
+        seed=seed,
+    )
     a = r["arrays"]
     segs = segments_from_setpoint(a["t"], a["setpoint_pct"], levels[0])
     holds = []
@@ -62,7 +70,9 @@ def run_staircase(
 
 
 def format_table(res: dict[str, Any]) -> str:
-    rows = [f"{'step %':>13} {'error %':>8} {'pp %':>6} {'settle ms':>9} {'limit ms':>8} {'bound ms':>8} {'over %':>6}  ok"]
+    rows = [
+        f"{'step %':>13} {'error %':>8} {'pp %':>6} {'settle ms':>9} {'limit ms':>8} {'bound ms':>8} {'over %':>6}  ok"
+    ]
     for h in res["holds"]:
         st = "-" if h["settling_time_s"] is None else f"{1e3 * h['settling_time_s']:.1f}"
         bd = "-" if h["bound_s"] is None else f"{1e3 * h['bound_s']:.1f}"
