@@ -107,6 +107,12 @@ def test_log_roundtrip_csv_and_mdf(tmp_path: Path) -> None:
         an2 = analyse(back, source=str(p))
         for k in ("stribeck_velocity_rpm", "coulomb_friction_A", "viscous_gain_A_per_rpm"):
             assert an2["result"][k] == pytest.approx(an["result"][k], rel=1e-3)
+    # an INCA .dat is MDF: read by content like .mf4
+    dat = tmp_path / "inca.dat"
+    dat.write_bytes((tmp_path / "bench.mf4").read_bytes())
+    assert np.array_equal(read_log(dat, i_max_A=20.0)["current_A"], read_log(tmp_path / "bench.mf4")["current_A"])
+    with pytest.raises(EgrctlError, match=r"unknown log format '\.txt' \(use .csv, .mf4, .mdf or an INCA .dat\)"):
+        read_log(tmp_path / "bench.txt")
 
 
 def test_channel_map_parsing(tmp_path: Path) -> None:

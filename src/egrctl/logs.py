@@ -43,7 +43,8 @@ from .errors import EgrctlError
 from .tomlfile import read_text, read_toml
 
 REQUIRED = ("time_s", "current_A", "position_pct", "duty", "vbat_V")
-LOG_SUFFIXES = (".csv", ".mf4", ".mdf")
+LOG_SUFFIXES = (".csv", ".mf4", ".mdf")  # what egrctl writes
+READ_SUFFIXES = (*LOG_SUFFIXES, ".dat")  # and reads: INCA .dat files are MDF
 # units of the documented channels and of the extra channels a SIL run logs
 UNITS = {
     "time_s": "s",
@@ -244,14 +245,14 @@ def read_log(
                     "each channel needs its own column"
                 )
     suffix = path.suffix.lower()
-    if suffix in (".mf4", ".mdf", ".dat"):
+    if suffix in READ_SUFFIXES and suffix != ".csv":
         raw = _read_mdf(path, [src[c] for c in CHANNELS])
         if src["time_s"] not in raw and "__master__" in raw:
             raw[src["time_s"]] = raw["__master__"]
     elif suffix == ".csv":
         raw = _read_csv(path)
     else:
-        raise EgrctlError(f"{path}: unknown log format {path.suffix!r} (use .csv or .mf4)")
+        raise EgrctlError(f"{path}: unknown log format {path.suffix!r} (use .csv, .mf4, .mdf or an INCA .dat)")
     log: dict[str, np.ndarray] = {}
     for c in CHANNELS:
         name = src[c]
