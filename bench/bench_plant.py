@@ -117,7 +117,7 @@ def c_run(valve: egrctl.Valve, duty: np.ndarray, position_pct: float) -> Callabl
     return run
 
 
-def rate(fn: Callable[[], object], sim_s: float, repeat: int = 3) -> float:
+def rate(fn: Callable[[], object], sim_s: float, repeat: int = 5) -> float:
     best = math.inf
     for _ in range(repeat):
         t0 = time.perf_counter()

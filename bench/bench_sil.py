@@ -26,7 +26,7 @@ PY_SIM_S = 0.2
 
 def sil_rate(valve, controller: str, record_every: int = 1) -> tuple[float, float]:
     best_c, best_total = math.inf, math.inf
-    for _ in range(3):
+    for _ in range(5):
         t0 = time.perf_counter()
         r = simulate(valve, controller, 80.0, SIM_S, record_every=record_every)
         best_total = min(best_total, time.perf_counter() - t0)
@@ -74,11 +74,13 @@ def main() -> None:
     rates = {}
     for ctl in ("conventional", "proposed"):
         c_rate, total = sil_rate(valve, ctl)
+        at_2k, _ = sil_rate(valve, ctl, record_every=10)
         bare, _ = sil_rate(valve, ctl, record_every=1000)
         rates[ctl] = c_rate
         print(
-            f"  {ctl:<13} {c_rate:>8,.0f} x real time in the C loop recording all 19 channels at 20 kHz, "
-            f"{bare:>8,.0f} x recording every 1000th sample, {total:>8,.0f} x including Python set-up"
+            f"  {ctl:<13} C loop: {c_rate:>6,.0f} x recording all 19 channels at 20 kHz, "
+            f"{at_2k:>6,.0f} x at 2 kHz, {bare:>6,.0f} x every 1000th period; "
+            f"{total:>6,.0f} x including Python set-up and metrics"
         )
     sys = python_control_model(valve)
     t = np.arange(int(PY_SIM_S / PERIOD_S)) * PERIOD_S

@@ -83,8 +83,8 @@ typedef struct {
     double spring_el;       /* elastic spring torque at theta (N m) */
     double cap;             /* static friction capacity at theta (N m) */
     double dspring;         /* d spring_el / d theta */
-    double friction_Nm;     /* last gear friction torque (whole static reaction while stuck) */
-    double spring_Nm;       /* last spring torque incl. its Coulomb part */
+    double tl_Nm;           /* load torque of the last period */
+    double lugre_friction_Nm; /* LuGre only: bristle + viscous torque of the last sub-step */
     double z;               /* LuGre bristle deflection */
     double pos_true_pct;    /* true position at theta */
     double pos_filt_pct;    /* position sensor lag state */

@@ -299,7 +299,6 @@ void egr_plant_state_init(const egr_plant_model_t *m, egr_plant_state_t *s,
     s->stuck = 1;
     s->dir = 1;
     kin_exact(m, s);
-    s->spring_Nm = s->spring_el;
     s->pos_true_pct = egr_plant_position_pct(m, s->theta);
     s->pos_filt_pct = s->pos_true_pct;
     uint64_t x = seed;
@@ -332,8 +331,6 @@ static int clamp_stops(const egr_plant_model_t *m, egr_plant_state_t *s)
     s->w = 0.0;
     s->stuck = 1;
     kin_exact(m, s);
-    s->friction_Nm = 0.0;
-    s->spring_Nm = s->spring_el;
     return 1;
 }
 
@@ -372,23 +369,14 @@ static void slip_substep(const egr_plant_model_t *m, egr_plant_state_t *s, doubl
         kin_move(m, s, thc - th0);
         if (clamp_stops(m, s)) return;
         double ta = m->p.kt_Nm_per_A * s->i - s->spring_el - tl;
-        if (fabs(ta) <= s->cap) {
-            s->stuck = 1;
-            s->friction_Nm = ta;
-            s->spring_Nm = s->spring_el;
-        } else {
-            s->dir = ta > 0 ? 1 : -1;
-            s->friction_Nm = s->dir * m->p.Ts_Nm;
-            s->spring_Nm = s->spring_el + s->dir * tcol * s->s_phi;
-        }
+        if (fabs(ta) <= s->cap) s->stuck = 1;
+        else s->dir = ta > 0 ? 1 : -1;
         return;
     }
     s->w = x1[1];
     s->theta = x1[2];
     kin_move(m, s, x1[2] - th0);
-    if (clamp_stops(m, s)) return;
-    s->friction_Nm = dir * stribeck_level(m, s->w) + m->p.B_Nm_s_per_rad * s->w;
-    s->spring_Nm = s->spring_el + dir * tcol * s->s_phi;
+    clamp_stops(m, s);
 }
 
 /* Whole-period slide: when |w| stays above the Stribeck region at both ends
@@ -410,8 +398,6 @@ static int slide_period(const egr_plant_model_t *m, egr_plant_state_t *s, double
     s->w = x1[1];
     s->theta = x1[2];
     kin_move(m, s, x1[2] - th0);
-    s->friction_Nm = dir * m->p.Tc_Nm + m->p.B_Nm_s_per_rad * s->w;
-    s->spring_Nm = s->spring_el + dir * tcol * s->s_phi;
     return 1;
 }
 
@@ -427,8 +413,6 @@ static void stuck_substep(const egr_plant_model_t *m, egr_plant_state_t *s, doub
         return;
     }
     s->i = m->ai * s->i + m->bi * v;
-    s->friction_Nm = ta > s->cap ? s->cap : (ta < -s->cap ? -s->cap : ta);
-    s->spring_Nm = s->spring_el;
 }
 
 static void lugre_substep(const egr_plant_model_t *m, egr_plant_state_t *s, double v, double tl)
@@ -453,8 +437,7 @@ static void lugre_substep(const egr_plant_model_t *m, egr_plant_state_t *s, doub
     int was = s->stuck;
     s->stuck = fabs(s->w) < 1e-3;
     if (was && !s->stuck) s->slips++;
-    s->friction_Nm = fb + m->p.B_Nm_s_per_rad * s->w;
-    s->spring_Nm = s->spring_el;
+    s->lugre_friction_Nm = fb + m->p.B_Nm_s_per_rad * s->w;
 }
 
 void egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s, double duty, double TL_Nm)
@@ -463,6 +446,7 @@ void egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s, double dut
     if (duty < -1.0) duty = -1.0;
     if (duty != duty) duty = 0.0;
     const double v = duty * m->p.vbat_V;
+    s->tl_Nm = TL_Nm;
     const int karnopp = m->p.friction_model != EGR_FRICTION_LUGRE;
     if (m->fast_paths && karnopp && s->stuck) {
         /* Stuck for the whole period if the applied torque is inside the
@@ -475,8 +459,6 @@ void egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s, double dut
         double hi = at_hi ? INFINITY : s->cap, lo = at_lo ? -INFINITY : -s->cap;
         if (ta0 <= hi && ta0 >= lo && ta1 <= hi && ta1 >= lo) {
             s->i = i1;
-            s->friction_Nm = ta1 > s->cap ? s->cap : (ta1 < -s->cap ? -s->cap : ta1);
-            s->spring_Nm = s->spring_el;
             s->t += m->period_s;
             s->pos_filt_pct = s->pos_true_pct + m->pos_beta * (s->pos_filt_pct - s->pos_true_pct);
             s->speed_filt = m->speed_beta * s->speed_filt;
@@ -517,10 +499,28 @@ void egr_plant_sense(const egr_plant_model_t *m, egr_plant_state_t *s, egr_plant
     out->speed_meas_radps = s->speed_filt;
 }
 
+/* Friction and spring torque at the state's instant. Only records need them,
+ * so the step does not keep them up to date. */
+static void sample_torques(const egr_plant_model_t *m, const egr_plant_state_t *s, double *fr, double *sp)
+{
+    const double tcol = m->p.spring_coulomb_Nm;
+    if (m->p.friction_model == EGR_FRICTION_LUGRE) {
+        *fr = s->lugre_friction_Nm;
+        *sp = s->spring_el;
+    } else if (s->stuck) { /* the static reaction to the applied torque */
+        double ta = m->p.kt_Nm_per_A * s->i - s->spring_el - s->tl_Nm;
+        *fr = ta > s->cap ? s->cap : (ta < -s->cap ? -s->cap : ta);
+        *sp = s->spring_el;
+    } else {
+        const double dir = (s->w > 0.0) ? 1.0 : (s->w < 0.0 ? -1.0 : (double)s->dir);
+        *fr = s->w == 0.0 ? dir * m->p.Ts_Nm : dir * stribeck_level(m, s->w) + m->p.B_Nm_s_per_rad * s->w;
+        *sp = s->spring_el + dir * tcol * s->s_phi;
+    }
+}
+
 void egr_plant_record(const egr_plant_model_t *m, const egr_plant_state_t *s,
                       const egr_plant_sensors_t *sens, const egr_plant_record_t *rec, size_t k)
 {
-    (void)m; /* kept in the signature: records may need model constants */
     rec->t[k] = s->t;
     rec->current_A[k] = s->i;
     rec->theta_rad[k] = s->theta;
@@ -528,8 +528,7 @@ void egr_plant_record(const egr_plant_model_t *m, const egr_plant_state_t *s,
     rec->position_pct[k] = s->pos_true_pct;
     rec->position_meas_pct[k] = sens->position_meas_pct;
     rec->stuck[k] = (uint8_t)s->stuck;
-    rec->friction_Nm[k] = s->friction_Nm;
-    rec->spring_Nm[k] = s->spring_Nm;
+    sample_torques(m, s, &rec->friction_Nm[k], &rec->spring_Nm[k]);
     rec->current_meas_A[k] = sens->current_meas_A;
     rec->speed_meas_rpm[k] = sens->speed_meas_radps * (1.0 / RPM_TO_RADPS);
 }
