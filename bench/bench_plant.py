@@ -3,7 +3,8 @@ and of a straightforward pure-Python step of the same model, measured in one run
 
     .venv/bin/python bench/bench_plant.py
 
-Timing is noisy on a shared machine: the ratio measured in the same run is the figure.
+Timing is noisy on a shared machine: the ratio measured in the same run is the figure,
+and each figure is the best of 5 rounds in which all runs take turns.
 The C figure times the C loop alone (one call, no recording); the scenarios span
 holding still (the common case for a valve) to never stopping (the worst case).
 """
@@ -117,33 +118,38 @@ def c_run(valve: egrctl.Valve, duty: np.ndarray, position_pct: float) -> Callabl
     return run
 
 
-def rate(fn: Callable[[], object], sim_s: float, repeat: int = 5) -> float:
-    best = math.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return sim_s / best
+def best_rates(runs: dict[str, tuple[Callable[[], object], float]], rounds: int) -> dict[str, float]:
+    """Simulated s per wall s of each run, the best of `rounds`. The runs take turns
+    round by round, so on a shared machine every figure sees the same slow and fast spells."""
+    best = dict.fromkeys(runs, math.inf)
+    for _ in range(rounds):
+        for name, (fn, _) in runs.items():
+            t0 = time.perf_counter()
+            fn()
+            best[name] = min(best[name], time.perf_counter() - t0)
+    return {name: sim_s / best[name] for name, (_, sim_s) in runs.items()}
 
 
 def main() -> None:
     valve = default_valve()
     c_seconds, py_seconds = 20.0, 0.5
+    py_duty = scenarios(valve, py_seconds)["stick-slip pulses"]
+    runs: dict[str, tuple[Callable[[], object], float]] = {
+        name: (c_run(valve, duty, 20.0), c_seconds) for name, duty in scenarios(valve, c_seconds).items()
+    }
+    runs["python"] = (lambda: python_run(valve, py_duty, 20.0), py_seconds)
+    rates = best_rates(runs, rounds=5)
+    py_rate = rates.pop("python")
     print(f"C plant alone, {1 / PERIOD_S / 1e3:.0f} kHz control period, 4 sub-steps, {c_seconds:g} simulated s per run")
-    c_rates = {}
-    for name, duty in scenarios(valve, c_seconds).items():
-        c_rates[name] = rate(c_run(valve, duty, 20.0), c_seconds)
-        print(f"  {name:<18} {c_rates[name]:>10,.0f} x real time")
-    duty = scenarios(valve, py_seconds)["stick-slip pulses"]
-    c_th = egrctl.simulate_open_loop(valve, duty, position_pct=20.0)["theta_rad"]
-    py_th = python_run(valve, duty, 20.0)
-    agree = float(np.max(np.abs(c_th - py_th)))
-    py_rate = rate(lambda: python_run(valve, duty, 20.0), py_seconds, repeat=1)
+    for name, r in rates.items():
+        print(f"  {name:<18} {r:>10,.0f} x real time")
+    c_th = egrctl.simulate_open_loop(valve, py_duty, position_pct=20.0)["theta_rad"]
+    agree = float(np.max(np.abs(c_th - python_run(valve, py_duty, 20.0))))
     print(
         f"pure-Python step, stick-slip pulses: {py_rate:,.2f} x real time (max |theta_C - theta_py| = {agree:.1e} rad)"
     )
-    print(f"ratio C / Python (stick-slip pulses): {c_rates['stick-slip pulses'] / py_rate:,.0f}")
-    for name, r in c_rates.items():
+    print(f"ratio C / Python (stick-slip pulses): {rates['stick-slip pulses'] / py_rate:,.0f}")
+    for name, r in rates.items():
         print(f"target >= 3,000 x real time, {name}: {'met' if r >= 3000 else 'NOT met'} ({r:,.0f} x)")
 
 

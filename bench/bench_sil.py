@@ -24,14 +24,23 @@ SIM_S = 5.0
 PY_SIM_S = 0.2
 
 
-def sil_rate(valve, controller: str, record_every: int = 1) -> tuple[float, float]:
-    best_c, best_total = math.inf, math.inf
-    for _ in range(5):
-        t0 = time.perf_counter()
-        r = simulate(valve, controller, 80.0, SIM_S, record_every=record_every)
-        best_total = min(best_total, time.perf_counter() - t0)
-        best_c = min(best_c, r["metrics"]["wall_seconds"])
-    return SIM_S / best_c, SIM_S / best_total
+ROUNDS = 5
+RECORDINGS = {"20 kHz": 1, "2 kHz": 10, "every 1000th": 1000}
+
+
+def sil_rates(valve) -> dict[tuple[str, str], tuple[float, float]]:
+    """(controller, recording) -> (C-loop rate, whole-call rate), the best of ROUNDS rounds
+    in which all runs take turns (the same slow and fast spells of the machine for all)."""
+    best: dict[tuple[str, str], list[float]] = {}
+    for _ in range(ROUNDS):
+        for ctl in ("conventional", "proposed"):
+            for rec, every in RECORDINGS.items():
+                t0 = time.perf_counter()
+                r = simulate(valve, ctl, 80.0, SIM_S, record_every=every)
+                total = time.perf_counter() - t0
+                b = best.setdefault((ctl, rec), [math.inf, math.inf])
+                b[0], b[1] = min(b[0], r["metrics"]["wall_seconds"]), min(b[1], total)
+    return {k: (SIM_S / c, SIM_S / w) for k, (c, w) in best.items()}
 
 
 def python_control_model(valve) -> control.NonlinearIOSystem:
@@ -71,17 +80,12 @@ def python_control_model(valve) -> control.NonlinearIOSystem:
 def main() -> None:
     valve = default_valve()
     print(f"SIL closed loop, 0 -> 80 %, {SIM_S:g} simulated s, 20 kHz firmware tick, 4 plant sub-steps")
+    got = sil_rates(valve)
     rates = {}
     for ctl in ("conventional", "proposed"):
-        c_rate, total = sil_rate(valve, ctl)
-        at_2k, _ = sil_rate(valve, ctl, record_every=10)
-        bare, _ = sil_rate(valve, ctl, record_every=1000)
-        rates[ctl] = c_rate
-        print(
-            f"  {ctl:<13} C loop: {c_rate:>6,.0f} x recording all 19 channels at 20 kHz, "
-            f"{at_2k:>6,.0f} x at 2 kHz, {bare:>6,.0f} x every 1000th period; "
-            f"{total:>6,.0f} x including Python set-up and metrics"
-        )
+        rates[ctl] = got[(ctl, "20 kHz")][0]
+        loop = ", ".join(f"{got[(ctl, rec)][0]:>6,.0f} x recording {rec}" for rec in RECORDINGS)
+        print(f"  {ctl:<13} C loop: {loop}; {got[(ctl, '20 kHz')][1]:>5,.0f} x including Python set-up and metrics")
     sys = python_control_model(valve)
     t = np.arange(int(PY_SIM_S / PERIOD_S)) * PERIOD_S
     t0 = time.perf_counter()

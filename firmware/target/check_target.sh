@@ -40,10 +40,24 @@ done
 "${CC}" "${CFLAGS[@]}" -c "${HERE}/main_target.c" -o "${OUT}/main_target.o"
 "${CC}" "${CFLAGS[@]}" -c "${HERE}/startup_cm4.c" -o "${OUT}/startup_cm4.o"
 
-ELF="${OUT}/egrfw_target.elf"
+ELF_PLAIN="${OUT}/egrfw_target_plain.elf"
 "${CC}" "${ARCH[@]}" -Os -nostartfiles --specs=nano.specs --specs=nosys.specs \
+    -Wl,--gc-sections -Wl,-T,"${HERE}/cm4.ld" \
+    "${OUT}/startup_cm4.o" "${OUT}/main_target.o" "${LIB_OBJS[@]}" -o "${ELF_PLAIN}"
+
+# The product image: the same sources, -Os with link-time optimisation (the
+# 20 kHz tick inlines across blocks; about 600 B smaller than -Os alone).
+mkdir -p "${OUT}/lto"
+LTO_OBJS=()
+for src in "${FW}"/src/*.c "${HERE}/main_target.c" "${HERE}/startup_cm4.c"; do
+    obj="${OUT}/lto/$(basename "${src%.c}").o"
+    "${CC}" "${CFLAGS[@]}" -flto -c "${src}" -o "${obj}"
+    LTO_OBJS+=("${obj}")
+done
+ELF="${OUT}/egrfw_target.elf"
+"${CC}" "${ARCH[@]}" -Os -flto -nostartfiles --specs=nano.specs --specs=nosys.specs \
     -Wl,--gc-sections -Wl,-T,"${HERE}/cm4.ld" -Wl,-Map,"${OUT}/egrfw_target.map" \
-    "${OUT}/startup_cm4.o" "${OUT}/main_target.o" "${LIB_OBJS[@]}" -o "${ELF}"
+    "${LTO_OBJS[@]}" -o "${ELF}"
 
 # End-of-line image: the product image plus the bench identification routines
 # (informational; the flash budget is for the product image).
@@ -59,7 +73,9 @@ echo "== arm-none-eabi-size ${ELF##*/}"
 read -r text data bss < <("${SIZE}" "${ELF}" | awk 'NR==2 {print $1, $2, $3}')
 flash=$((text + data))
 ram=$((data + bss))
-echo "firmware flash=${flash} B ram=${ram} B (product image: controllers, current loop, supervisor)"
+echo "firmware flash=${flash} B ram=${ram} B (product image: controllers, current loop, supervisor; -Os -flto)"
+read -r ptext pdata pbss < <("${SIZE}" "${ELF_PLAIN}" | awk 'NR==2 {print $1, $2, $3}')
+echo "without -flto: flash=$((ptext + pdata)) B ram=$((pdata + pbss)) B"
 read -r itext idata ibss < <("${SIZE}" "${ELF_ID}" | awk 'NR==2 {print $1, $2, $3}')
 echo "firmware+ident flash=$((itext + idata)) B ram=$((idata + ibss)) B (end-of-line image with the identification routines)"
 
@@ -70,7 +86,7 @@ lib_ram=$("${SIZE}" "${LIB_OBJS[@]}" | awk 'NR>1 {s += $2 + $3} END {print s}')
 echo "library flash=${lib_flash} B ram=${lib_ram} B"
 
 # --- symbol checks -------------------------------------------------------------
-syms="$("${NM}" "${ELF}" "${ELF_ID}")"
+syms="$("${NM}" "${ELF}" "${ELF_PLAIN}" "${ELF_ID}")"
 if grep -E ' __aeabi_d[a-z0-9_]*$' <<<"${syms}"; then
     fail "double-precision helper (__aeabi_d*) linked"
 fi
