@@ -4,6 +4,7 @@ import csv
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -69,6 +70,10 @@ BAD = [
     (["simulate", "--setpoint", "50", "--from", "nan"], "finite"),
     (["simulate", "--setpoint", "50", "--set", "proposed.kp=3"], "unknown controller option"),
     (["simulate", "--setpoint", "50", "--log", "x.txt"], ".csv or .mf4"),
+    (["simulate", "--setpoint", "50", "--plot", "x.txt"], ".png, .pdf or .svg"),
+    (["simulate", "--setpoint", "50", "--duration", "0.00001"], "minimum 0.0001 s"),
+    (["simulate", "--steps", "0:10,0:30"], "step 2 (0:30)"),
+    (["simulate", "--controller", "current", "--current", "100"], "-20..20 A"),
     (["simulate"], "--setpoint"),
     (["simulate", "--setpoint", "50", "--set", "proposed.ff_open.n=300"], "[0, 255]"),
     (["simulate", "--setpoint", "50", "--set", "adc_at_0pct=70000"], "[0, 65535]"),
@@ -98,15 +103,22 @@ def test_bad_input_one_line(tmp_path, args, words):
 
 
 def test_paper_command_writes_everything(tmp_path):
-    r = run("paper", "--out", str(tmp_path))
+    r = run("paper", "--out", str(tmp_path), "--seed", "6")
     assert r.returncode == 0, r.stderr
     m = json.loads((tmp_path / "metrics.json").read_text())
     assert {"fig4", "fig9_10", "fig9_100", "fig10_conventional", "fig10_proposed"} <= set(m)
     assert {"breakaway_current_A", "static_friction_A"} <= set(m["fig4"])
+    assert m["seed"] == 6 and m["valve"] == "default"
+    assert m["valve_file"] == str((Path(__file__).resolve().parents[1] / "valves" / "default.toml").resolve())
     for f in ("fig4.png", "fig9.png", "fig10.png", "report.md"):
         assert (tmp_path / f).stat().st_size > 1000, f
     report = (tmp_path / "report.md").read_text()
     assert "| Fig. 10: proposed 0 -> 80 % | 83.4 %" in report
+    # the text follows this run's numbers (seed 6 stops above the target, as the paper's valve)
+    p = m["fig10_proposed"]
+    assert not p["hunting"]
+    side = "above it too" if p["steady_error_pct"] > 0 else "below it"
+    assert f"this run stops {side} ({p['final_pct']:.2f} %" in report
 
 
 def test_short_run_is_judged_on_its_second_half(tmp_path):

@@ -95,8 +95,23 @@ def test_bench_log_segments_and_safety() -> None:
 
 def test_bench_aborts_when_the_valve_does_not_move() -> None:
     v = _valve("default").with_params(Ts_Nm=5.0)  # 26 A-eq static friction: over the 20 A limit
-    with pytest.raises(EgrctlError, match="did not move"):
+    with pytest.raises(EgrctlError, match="did not move") as e:
         run_bench(v)
+    msg = str(e.value)
+    # the phase it was in (not the abort code's phase 6) and why: the breakaway needs more than i_max
+    assert msg.startswith("identification aborted in phase 1 (Stribeck sweep) step 0:"), msg
+    assert "opening the valve from 0 % needs 27.4 A (spring + static friction), more than i_max_A = 20 A" in msg
+
+
+def test_bench_abort_names_i_max_only_when_it_is_the_cause() -> None:
+    # i_max 12 A: it opens a little, then the rising spring plus Ts need more than 12 A
+    with pytest.raises(EgrctlError, match=r"needs 12\.\d A \(spring \+ static friction\), more than i_max_A = 12 A"):
+        run_bench(_valve("default").with_params(i_max_A=12.0))
+    # a position sensor that reads nothing: the valve moves, the firmware sees no motion; i_max is not the cause
+    v = _valve("default").with_params(pos_adc_at_0pct=500.0, pos_adc_at_100pct=501.0)
+    with pytest.raises(EgrctlError) as e:
+        run_bench(v)
+    assert "did not move" in str(e.value) and "i_max_A" not in str(e.value)
 
 
 def test_log_roundtrip_csv_and_mdf(tmp_path: Path) -> None:
@@ -480,5 +495,131 @@ def test_aborted_bench_run_leaves_nothing(tmp_path: Path) -> None:
     valve = tmp_path / "stuck.toml"
     valve.write_text("\n".join(lines) + "\n")
     r = _cli("identify", "--valve", str(valve), "--json", str(tmp_path / "out" / "id.json"))
-    _one_error(r, "did not move")
+    line = _one_error(r, "did not move")
+    assert "needs 27.4 A (spring + static friction), more than i_max_A = 20 A" in line
     assert _tree(tmp_path) == ["stuck.toml"]
+
+
+# ---------------------------------------------------------------- plausibility of the speed and current channels
+
+
+def _full_csv(tmp_path: Path, **change) -> Path:
+    """The whole default bench log as CSV, with channels replaced by change[name](array)."""
+    _, log, _ = _identified("default")
+    names = ["time_s", "current_A", "position_pct", "duty", "vbat_V", "speed_rpm", "phase"]
+    cols = [change[n](log[n]) if n in change else log[n] for n in names]
+    return _write(tmp_path / "bad.csv", names, np.column_stack(cols))
+
+
+def _identify_log(tmp_path: Path, log: Path, *extra: str) -> subprocess.CompletedProcess:
+    return _cli("identify", "--log", str(log), "--json", str(tmp_path / "out" / "id.json"), *extra)
+
+
+@pytest.mark.parametrize(
+    ("factor", "shown", "unit"),
+    [
+        (np.pi / 30, "9.55x", "(rad/s?)"),
+        (6.0, "0.167x", "(deg/s?)"),
+        (0.25, "4x", "(rpm of the crank, after the gear?)"),
+    ],
+)
+def test_speed_in_the_wrong_unit_is_refused(tmp_path: Path, factor: float, shown: str, unit: str) -> None:
+    log = _full_csv(tmp_path, speed_rpm=lambda a: a * factor)
+    line = _one_error(_identify_log(tmp_path, log), "speed_rpm is in the wrong unit")
+    assert f"crank kinematics of valve 'default' is {shown} speed_rpm" in line
+    assert unit in line and "it must be the motor speed in rpm" in line and "within 1/3..3x" in line
+    assert _tree(tmp_path) == ["bad.csv"]  # no JSON, calibration or plots
+
+
+def test_speed_unit_check_accepts_good_logs_and_other_geometries() -> None:
+    _, log, an = _identified("default")
+    # the same log checked against the kinematics of the other valve files: accepted, same result
+    for name in ("high_friction", "low_friction"):
+        r = analyse(log, source=name, valve=_valve(name))["result"]
+        assert r["stribeck_velocity_rpm"] == pytest.approx(an["result"]["stribeck_velocity_rpm"], rel=1e-12)
+    # a crank geometry 2x off is still no unit error
+    analyse(log, valve=_valve("default").with_params(gear_ratio=2.0))
+    with pytest.raises(EgrctlError, match="wrong unit"):
+        analyse(log, valve=_valve("default").with_params(gear_ratio=1.0))  # 4x: the load-side case
+
+
+def test_speed_with_the_wrong_sign_is_refused(tmp_path: Path) -> None:
+    log = _full_csv(tmp_path, speed_rpm=lambda a: -a)
+    line = _one_error(_identify_log(tmp_path, log), "speed_rpm has the opposite sign")
+    assert "+ must be the opening direction; the channel is inverted" in line
+    assert _tree(tmp_path) == ["bad.csv"]
+
+
+def test_inverted_current_names_the_sign_convention(tmp_path: Path) -> None:
+    log = _full_csv(tmp_path, current_A=lambda a: -a)
+    r = _identify_log(tmp_path, log)
+    line = _one_error(r, "current_A has the wrong sign")  # one line: no RankWarning noise either
+    assert "RankWarning" not in r.stderr and "Polyfit" not in r.stderr
+    assert "+ must be the current that opens the valve" in line and "inverted" in line
+    assert "non-physical" not in line
+    assert _tree(tmp_path) == ["bad.csv"]
+
+
+# ---------------------------------------------------------------- calibration keys
+
+
+def _cal_text() -> str:
+    from egrctl.calibration import from_valve
+
+    return from_valve(_valve("default")).to_toml()
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "expect"),
+    [
+        (
+            "coulomb_A =",
+            "coulomb_Amps =",
+            "[friction] coulomb_A is missing; unknown key 'coulomb_Amps' in [friction] (did you mean 'coulomb_A'?)",
+        ),
+        (
+            "closing_A =",
+            "closeing_A =",
+            "[spring_map] closing_A is missing; unknown key 'closeing_A' in [spring_map] (did you mean 'closing_A'?)",
+        ),
+        (
+            "[friction]",
+            "[frictions]",
+            "the [friction] table is missing; unknown key 'frictions' at the top level (did you mean 'friction'?)",
+        ),
+        (
+            "viscous_A_per_rpm = ",
+            "viscous_A_per_rpm = 0.0024\ncolour = ",
+            "unknown key 'colour' in [friction] (valid: ",
+        ),
+    ],
+)
+def test_calibration_file_names_missing_and_unknown_keys(tmp_path: Path, old: str, new: str, expect: str) -> None:
+    text = _cal_text()
+    assert old in text
+    p = tmp_path / "cal.toml"
+    p.write_text(text.replace(old, new, 1))
+    with pytest.raises(EgrctlError) as e:
+        load_calibration(p)
+    msg = str(e.value)
+    assert msg.startswith(f"{p}: ") and expect in msg, msg
+    assert "None" not in msg and "\n" not in msg
+    p.write_text(text)
+    assert load_calibration(p).coulomb_friction_A == pytest.approx(true_values(_valve("default"))["coulomb_friction_A"])
+
+
+# ---------------------------------------------------------------- option combinations
+
+
+def test_seed_with_log_and_plots_with_no_plots_are_refused(tmp_path: Path, short_csv) -> None:
+    names, data = short_csv
+    log = _write(tmp_path / "log.csv", names, data)
+    line = _one_error(_identify_log(tmp_path, log, "--seed", "3"), "--seed is only for --valve runs")
+    assert "a --log has its own" in line
+    _one_error(
+        _identify_log(tmp_path, log, "--plots", str(tmp_path / "p"), "--no-plots"),
+        "--plots and --no-plots exclude each other",
+    )
+    r = _cli("identify", "--valve", VALVE, "--json", str(tmp_path / "v.json"), "--plots", "p", "--no-plots")
+    _one_error(r, "--plots and --no-plots exclude each other")
+    assert _tree(tmp_path) == ["log.csv"]

@@ -1,9 +1,12 @@
 """The paper's claims on the default valve, through the float32 firmware in SIL."""
 
+import copy
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from egrctl.cmd_sim import run_paper
+from egrctl.cmd_sim import paper_report, run_paper
 from egrctl.plant import derived
 from egrctl.sil import simulate
 from egrctl.valve import default_valve
@@ -97,3 +100,87 @@ def test_sensor_fault_puts_output_in_safe_state(valve):
     assert np.all(a["duty"][after] == 0.0)
     assert np.all(a["flags"][after] & 1)  # EGRFW_FLAG_POS_SENSOR_FAULT, latched
     assert not np.any(a["flags"][a["t"] < 0.29] & 1)
+
+
+def test_paper_metrics_name_the_valve_file_and_seed(paper, valve):
+    m = paper[0]
+    assert m["valve"] == "default" and m["seed"] == 0
+    assert m["valve_file"] == str(Path(valve.source).resolve())
+
+
+# ---- the report follows the numbers it is built from
+
+
+def _report(valve, paper, **changes):
+    m = copy.deepcopy(paper[0])
+    for key, fields in changes.items():
+        m[key].update(fields)
+    return paper_report(valve, m)
+
+
+RESTING = {"hunting": False, "pp_last_1s_pct": 0.0, "slips_per_s": 0.0, "rest_time_s": 2.1, "settling_time_s": 1.0}
+
+
+def test_report_above_the_target_says_above(valve, paper):
+    r = _report(valve, paper, fig10_proposed={**RESTING, "final_pct": 83.17, "steady_error_pct": 3.17})
+    assert "this run stops above it too (83.17 %, error +3.17 %)" in r
+    assert "below it" not in r and "within about Ts/Kp (3.4 % and 3.17 %)" in r
+    assert "83.17 % (error +3.17 %), pp 0.000 % in the last 1 s, hunting no |" in r  # no slips: no slip note
+
+
+def test_report_below_the_target_says_below(valve, paper):
+    r = _report(valve, paper, fig10_proposed={**RESTING, "final_pct": 77.2, "steady_error_pct": -2.8})
+    assert "this run stops below it (77.20 %, error -2.80 %)" in r and "above it too" not in r
+
+
+def test_report_error_beyond_the_friction_limit_says_so(valve, paper):
+    r = _report(valve, paper, fig10_proposed={**RESTING, "final_pct": 70.0, "steady_error_pct": -10.0})
+    assert "more than the friction limit explains" in r and "within about Ts/Kp" not in r
+
+
+def test_report_micro_slips_of_a_resting_valve(valve, paper):
+    p = {**RESTING, "final_pct": 76.5, "steady_error_pct": -3.5, "slips_per_s": 154.0, "pp_last_1s_pct": 0.0012}
+    r = _report(valve, paper, fig10_proposed=p)
+    assert "154 micro-slips/s that move it by at most 0.001 %" in r
+    r = _report(valve, paper, fig10_proposed={**p, "pp_last_1s_pct": 0.0})
+    assert "micro-slips/s that move it by less than 0.001 %" in r
+
+
+def test_report_hunting_proposed_run_is_not_called_resting(valve, paper):
+    p = {"hunting": True, "pp_last_1s_pct": 9.005, "slips_per_s": 15.0, "rest_time_s": None}
+    r = _report(
+        valve, paper, fig10_proposed={**p, "final_pct": 78.86, "steady_error_pct": -1.14, "settling_time_s": None}
+    )
+    assert "rests right at breakaway" not in r and "less than 9.005" not in r
+    assert "hunting yes; it does not come to rest: 15 slips/s keep it moving by 9.005 % peak-to-peak" in r
+    assert "keeps hunting (pp 9.01 % in the last 1 s, 15 slips/s, mean 78.86 %)" in r
+    assert "friction-limited:" not in r and "stops below it" not in r
+
+
+def test_report_fig9_still_moving_and_never_settling(valve, paper):
+    moving = {
+        "rest_time_s": None,
+        "settling_time_s": None,
+        "hunting": True,
+        "pp_last_1s_pct": 7.97,
+        "slips_per_s": 15.0,
+    }
+    r = _report(valve, paper, fig9_10=moving, fig9_100={"settling_time_s": None, "rest_time_s": None})
+    assert "comes to rest after (still moving" not in r and "settles in never" not in r
+    assert (
+        "| Fig. 9: proposed 0 -> 10 % | much longer than 100 % | is still moving at the end of the run (pp 7.970 %" in r
+    )
+    assert "never settles (band 0.5 %, hunting)" in r
+    row100 = next(line for line in r.splitlines() if line.startswith("| Fig. 9: proposed 0 -> 100 %"))
+    assert "never settles (band 5 %" in row100 and "is still moving at the end of the run" in row100
+
+
+def test_report_fig9_at_rest(valve, paper):
+    r = _report(
+        valve,
+        paper,
+        fig9_10={"rest_time_s": 3.812, "settling_time_s": 2.5, "hunting": False},
+        fig9_100={"rest_time_s": 0.131, "settling_time_s": 0.124, "hunting": False},
+    )
+    assert "comes to rest after 3.812 s of stick-slip steps (29x the 100 % step)" in r
+    assert "settles in 0.124 s (band 5 %), comes to rest after 0.131 s" in r and "settles in 2.500 s (band 0.5 %)" in r

@@ -1,7 +1,10 @@
 """Issue 5: the precision controller on the default valve, and the time-optimal bound."""
 
+import json
+import re
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -15,7 +18,9 @@ from egrctl.metrics import (
 )
 from egrctl.scenario import STAIRCASE, run_staircase, staircase_bounds
 from egrctl.tuning import CONTROLLERS, firmware_config, new_controller
-from egrctl.valve import default_valve
+from egrctl.valve import default_valve, load_valve
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess:
@@ -105,7 +110,46 @@ def test_bound_cli(tmp_path):
     assert "bang-bang" in r.stdout and "bisection" in r.stdout
 
 
-def test_staircase_cli():
+def test_holds_start_from_the_true_position(results):
+    for h in results["precision"]["holds"]:
+        assert h["start_pct"] == pytest.approx(h["from_pct"], abs=0.25)  # it reached every level
+
+
+@pytest.fixture(scope="module")
+def weak_motor(tmp_path_factory):
+    """The default valve with i_max 14 A: it stops at 30 % and never opens further."""
+    path = tmp_path_factory.mktemp("valve") / "mid.toml"
+    text = (ROOT / "valves" / "default.toml").read_text()
+    text, n = re.subn(r"(?m)^i_max_A\s*=\s*[0-9.]+", "i_max_A = 14", text)
+    assert n == 1
+    path.write_text(text)
+    return path
+
+
+def test_a_valve_that_stops_short_is_judged_from_where_it_is(weak_motor):
+    res = run_staircase(load_valve(weak_motor), "precision")
+    holds = {(h["from_pct"], h["to_pct"]): h for h in res["holds"]}
+    stuck = holds[(80.0, 50.0)]
+    assert stuck["start_pct"] == pytest.approx(30, abs=0.5)  # never reached 80
+    assert stuck["overshoot_pct"] == 0.0  # was 20 when judged from 80
+    assert stuck["steady_error_pct"] < -19
+    assert holds[(51.0, 49.0)]["overshoot_pct"] == 0.0
+    assert holds[(49.0, 5.0)]["start_pct"] == pytest.approx(30, abs=0.5)
+    assert not res["pass"]
+
+
+def test_staircase_cli_exit_status(tmp_path, weak_motor):
     r = run_cli("staircase", "--controllers", "precision")
     assert r.returncode == 0, r.stderr
-    assert "PASS" in r.stdout
+    assert "PASS" in r.stdout and "start %" in r.stdout
+    out = tmp_path / "s.json"
+    r = run_cli("staircase", "--valve", str(weak_motor), "--json", str(out))
+    assert r.returncode == 1, r.stderr
+    assert "FAIL" in r.stdout and r.stderr == ""
+    row = next(line for line in r.stdout.splitlines() if line.split()[:3] == ["80", "->", "50"])
+    cells = row.split()
+    assert float(cells[3]) == pytest.approx(30, abs=0.5) and float(cells[4]) < -19  # start %, error %
+    assert cells[-2:] == ["0.000", "NO"]  # no overshoot, failed
+    assert json.loads(out.read_text())["precision"]["pass"] is False  # the JSON is still written
+    r = run_cli("staircase", "--help")
+    assert "Exit status: 0 if every hold" in r.stdout and "1 if any hold" in r.stdout

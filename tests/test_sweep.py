@@ -8,7 +8,16 @@ from pathlib import Path
 import pytest
 
 from egrctl import EgrctlError
-from egrctl.sweep import breakaway_margin_Nm, draw_variants, load_tolerances, run_sweep
+from egrctl.sweep import (
+    DEFINITIONS,
+    breakaway_margin_Nm,
+    draw_variants,
+    load_tolerances,
+    opening_move_starts,
+    run_sweep,
+    run_variant,
+    summarize,
+)
 from egrctl.valve import default_valve
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -77,11 +86,30 @@ def test_mini_sweep_pass_rates(mini):
             "hunting_rate",
             "worst_abs_error_pct",
             "settling_time_s",
-            "n_infeasible",
-            "pass_rate_feasible",
+            "n_cannot_break_away_everywhere",
+            "pass_rate_can_break_away_everywhere",
+            "n_cannot_start_every_move",
+            "pass_rate_can_start_every_move",
         ):
             assert k in c
         assert set(c["worst_abs_error_pct"]) == {"p50", "p95", "p99", "max"}
+        # every variant that cannot start a move cannot break away everywhere either
+        assert c["n_cannot_start_every_move"] <= c["n_cannot_break_away_everywhere"]
+    # summary.json says what its break-away keys mean
+    assert {k for k in summ["precision"] if "break_away" in k or "start" in k} <= set(s["definitions"])
+    assert s["definitions"] == DEFINITIONS
+    variants = json.loads((out / "variants.json").read_text())
+    for v in variants:
+        assert v["can_break_away_everywhere"] == (v["breakaway_shortfall_Nm"] <= 0)
+        assert v["can_start_every_move"] == (v["start_shortfall_Nm"] <= 0)
+        assert v["start_shortfall_Nm"] <= v["breakaway_shortfall_Nm"]
+        if not v["can_start_every_move"]:
+            assert not any(c["pass"] for c in v["controllers"].values())
+    n_every = 12 - summ["precision"]["n_cannot_break_away_everywhere"]
+    assert f"of the {n_every} that can break away at i_max at every hold" in r.stdout
+    n_start = summ["precision"]["n_cannot_start_every_move"]
+    assert f"excluding the {n_start} that cannot start one of the staircase's opening moves" in r.stdout
+    assert "feasible" not in r.stdout + json.dumps(s) + json.dumps(variants)
     # the paper's controllers hunt or stay off target on every variant
     assert summ["conventional"]["pass_rate"] == 0.0
     assert summ["proposed"]["pass_rate"] == 0.0
@@ -96,9 +124,13 @@ def test_mini_sweep_pass_rates(mini):
     assert "12/12" in r.stderr + r.stdout  # the rich progress bar
 
 
-def test_breakaway_feasibility():
+def test_breakaway_at_the_holds_and_at_the_move_starts():
+    assert opening_move_starts() == (0.0, 10.0, 30.0, 50.0, 5.0)
     nom = default_valve()
     assert breakaway_margin_Nm(nom) < 0  # the default valve opens at 20 A everywhere
+    assert breakaway_margin_Nm(nom.with_params(i_max_A=17.0)) > 0  # not at 80 %
+    assert breakaway_margin_Nm(nom.with_params(i_max_A=17.0), opening_move_starts()) < 0  # but every move starts
+    assert breakaway_margin_Nm(nom.with_params(i_max_A=14.0), opening_move_starts()) > 0  # 30 -> 80 cannot
     p = nom.params
     weak = nom.with_params(
         Ts_Nm=1.3 * p["Ts_Nm"],
@@ -106,6 +138,26 @@ def test_breakaway_feasibility():
         spring_preload_mm=1.2 * p["spring_preload_mm"],
     )
     assert breakaway_margin_Nm(weak) > 0  # Ts +30 % with spring +20 %: no breakaway at 95 %
+    assert breakaway_margin_Nm(weak, opening_move_starts()) > 0  # nor at 50 %, where 50 -> 51 starts
+
+
+def test_summary_pass_rates_over_the_break_away_subsets():
+    # i_max 14 A: cannot start 30 -> 80; 16.5 and 17 A: every move starts, but no break-away
+    # at 80 % (never needed, they pass); 20 A: breaks away at every hold
+    nom = default_valve()
+    rs = [
+        run_variant(i, nom, {"i_max_A": a}, ("precision",), "a", None) for i, a in enumerate((14.0, 16.5, 17.0, 20.0))
+    ]
+    assert [r["can_start_every_move"] for r in rs] == [False, True, True, True]
+    assert [r["can_break_away_everywhere"] for r in rs] == [False, False, False, True]
+    assert [r["controllers"]["precision"]["pass"] for r in rs] == [False, True, True, True]
+    assert "30->80" in rs[0]["controllers"]["precision"]["failed_holds"]
+    s = summarize(rs, ("precision",))["precision"]
+    assert s["n"] == 4 and s["pass_rate"] == 0.75
+    assert s["n_cannot_break_away_everywhere"] == 3 and s["pass_rate_can_break_away_everywhere"] == 1.0
+    assert s["n_cannot_start_every_move"] == 1 and s["pass_rate_can_start_every_move"] == 1.0
+    s = summarize(rs[:1], ("precision",))["precision"]
+    assert s["pass_rate"] == 0.0 and s["pass_rate_can_start_every_move"] is None
 
 
 def test_sweep_is_deterministic_and_pool_matches_serial():

@@ -74,3 +74,10 @@ def test_cli_missing_file_and_bad_option():
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
     r = run_cli("ramp", "--position", "nan")
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "finite" in r.stderr
+
+
+def test_valve_file_must_be_toml(tmp_path):
+    p = tmp_path / "valve.txt"
+    p.write_text(default_valve_path().read_text())
+    with pytest.raises(EgrctlError, match=r"valve\.txt: a valve file is TOML and ends in \.toml"):
+        load_valve(p)

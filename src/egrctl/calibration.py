@@ -6,6 +6,7 @@ identified from bench logs and stored as TOML (`load_calibration`).
 
 from __future__ import annotations
 
+import difflib
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -130,13 +131,38 @@ def _num_list(doc: dict[str, Any], key: str, where: str) -> np.ndarray:
     return a
 
 
+# the keys of a calibration file, per table ("" is the top level): as written by Calibration.to_toml
+KEYS = {
+    "": ("source", "spring_map", "friction"),
+    "spring_map": ("position_pct", "opening_A", "closing_A"),
+    "friction": ("static_opening_A", "static_closing_A", "coulomb_A", "viscous_A_per_rpm", "stribeck_velocity_rpm"),
+}
+
+
+def _check_keys(table: dict[str, Any], name: str, where: str) -> None:
+    """Missing and unknown keys of one table, in one line (a misspelt key is both)."""
+    known = KEYS[name]
+    missing = [k for k in known if k not in table and k != "source"]
+    problems = [f"[{name}] {k} is missing" if name else f"the [{k}] table is missing" for k in missing]
+    for k in table:
+        if k not in known:
+            close = difflib.get_close_matches(k, known, n=1, cutoff=0.6)
+            hint = f"did you mean {close[0]!r}?" if close else f"valid: {', '.join(known)}"
+            problems.append(f"unknown key {k!r} {f'in [{name}]' if name else 'at the top level'} ({hint})")
+    if problems:
+        raise EgrctlError(f"{where}: " + "; ".join(problems))
+
+
 def load_calibration(path: str | Path) -> Calibration:
     where = str(path)
     doc = read_toml(path, "calibration file")
+    _check_keys(doc, "", where)
     sm = doc.get("spring_map")
     fr = doc.get("friction")
     if not isinstance(sm, dict) or not isinstance(fr, dict):
         raise EgrctlError(f"{where}: needs [spring_map] and [friction] tables")
+    _check_keys(sm, "spring_map", where)
+    _check_keys(fr, "friction", where)
     pos = _num_list(sm, "position_pct", where)
     op = _num_list(sm, "opening_A", where)
     cl = _num_list(sm, "closing_A", where)

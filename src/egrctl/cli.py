@@ -95,13 +95,19 @@ def cmd_valve_show(args: argparse.Namespace) -> int:
 
 
 def cmd_ramp(args: argparse.Namespace) -> int:
-    from .plant import breakaway, current_ramp
+    from .plant import RAMP_RATE_MAX_A_PER_S, RAMP_RATE_MIN_A_PER_S, breakaway, current_ramp
     from .plots import plot_ramp
     from .valve import load_valve
 
-    valve = load_valve(args.valve)
     if not 0.0 <= args.position <= 100.0:
         raise EgrctlError(f"--position must be in [0, 100] %, got {args.position:g}")
+    lo, hi = RAMP_RATE_MIN_A_PER_S, RAMP_RATE_MAX_A_PER_S
+    if not lo <= abs(args.rate) <= hi:
+        raise EgrctlError(
+            f"--rate must be {lo:g}..{hi:g} A/s or -{hi:g}..-{lo:g} A/s (closing) for a quasi-static "
+            f"breakaway test, got {args.rate:g}"
+        )
+    valve = load_valve(args.valve)
     ramp = current_ramp(valve, position_pct=args.position, rate_A_per_s=args.rate, seed=args.seed)
     res = breakaway(ramp, valve)
     out = Path(args.out)
@@ -140,7 +146,13 @@ def build_parser() -> argparse.ArgumentParser:
     ramp = sub.add_parser("ramp", help="open-loop current ramp at standstill: the breakaway test (Fig. 4)")
     _valve_arg(ramp)
     ramp.add_argument("--position", type=finite_float, default=50.0, help="start position in %% (50)")
-    ramp.add_argument("--rate", type=finite_float, default=10.0, help="ramp rate in A/s (10)")
+    ramp.add_argument(
+        "--rate",
+        type=finite_float,
+        default=10.0,
+        help="ramp rate in A/s (10): 0.5..200 opens, -200..-0.5 closes; faster is no longer quasi-static "
+        "(the breakaway reads > 1 %% high), slower only takes longer",
+    )
     ramp.add_argument("--seed", type=int, default=0, help="current-sensor noise seed (0)")
     ramp.add_argument("--out", default="out/ramp", help="output folder (out/ramp)")
     ramp.set_defaults(func=cmd_ramp)

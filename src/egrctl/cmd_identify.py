@@ -29,6 +29,8 @@ def cmd_identify(args: argparse.Namespace) -> int:
     json_path = Path(args.json)
     stem = json_path.with_suffix("")
     cal_path = Path(args.calibration_out) if args.calibration_out else Path(f"{stem}_calibration.toml")
+    if args.no_plots and args.plots:
+        raise EgrctlError("--plots and --no-plots exclude each other: give one")
     plots = None if args.no_plots else (Path(args.plots) if args.plots else Path(f"{stem}_plots"))
     valve_path = args.valve_file
     if args.log is None and valve_path is None:
@@ -37,6 +39,10 @@ def cmd_identify(args: argparse.Namespace) -> int:
     if args.log is not None:
         if args.log_out:
             raise EgrctlError("--log-out is only for --valve runs (the SIL bench writes the log)")
+        if args.seed is not None:
+            raise EgrctlError(
+                "--seed is only for --valve runs (the sensor noise of the SIL bench); a --log has its own"
+            )
         log_path = Path(args.log)
         cmap = parse_channel_map(args.channel_map)
     else:
@@ -57,14 +63,14 @@ def cmd_identify(args: argparse.Namespace) -> int:
             files.folder(plots)  # before the bench run: an unwritable folder fails fast
         if args.log is None:
             read_path = files.path(log_path)
-            write_log(read_path, run_bench(valve, seed=args.seed))
+            write_log(read_path, run_bench(valve, seed=0 if args.seed is None else args.seed))
         else:
             read_path = log_path
         try:
             log = read_log(read_path, cmap, i_max_A=valve.params["i_max_A"])
         except EgrctlError as e:  # name the log the user will see, not its temporary file
             raise EgrctlError(str(e).replace(str(read_path), str(log_path))) from None
-        an = analyse(log, source=str(log_path))
+        an = analyse(log, source=str(log_path), valve=valve)
         if args.log is None:
             an["result"]["true"] = true_values(valve)
             an["result"]["valve"] = valve.name
@@ -92,7 +98,8 @@ def register(sub: Any) -> None:
         "--valve",
         dest="valve_file",
         default=None,
-        help="valve TOML: run the bench procedures in SIL (also the i_max for the unit check of --log)",
+        help="valve TOML: run the bench procedures in SIL (with --log: the i_max and the crank kinematics "
+        "for the unit checks of current_A and speed_rpm; default valves/default.toml)",
     )
     p.add_argument("--log", default=None, help="recorded bench log (.csv or .mf4) to analyse")
     p.add_argument(
@@ -113,6 +120,6 @@ def register(sub: Any) -> None:
     )
     p.add_argument("--calibration-out", default=None, help="calibration TOML (default <json stem>_calibration.toml)")
     p.add_argument("--plots", default=None, help="folder for the Figs. 2-4 plots (default <json stem>_plots)")
-    p.add_argument("--no-plots", action="store_true", help="skip the plots")
-    p.add_argument("--seed", type=int, default=0, help="sensor-noise seed of the SIL run")
+    p.add_argument("--no-plots", action="store_true", help="skip the plots (not with --plots)")
+    p.add_argument("--seed", type=int, default=None, help="sensor-noise seed of the SIL run (--valve only; 0)")
     p.set_defaults(func=cmd_identify)

@@ -74,7 +74,22 @@ def cmd_staircase(args: argparse.Namespace) -> int:
         from .cli import write_json
 
         write_json(args.json, out)
-    return 0
+    return 0 if all(r["pass"] for r in out.values()) else 1
+
+
+def staircase_help() -> str:
+    """The `egrctl staircase` description, from the targets in metrics.py."""
+    from . import metrics as mt
+
+    return f"""The staircase 0-10-30-80-50-51-49-5-95-60-59.5 % (1 s holds) with the
+precision targets, per hold: |steady error| <= {mt.TARGET_ERROR_PCT:g} %, pp <= {mt.TARGET_PP_PCT:g} % over
+the last {mt.TARGET_PP_WINDOW_S:g} s, settling into +-{mt.TARGET_BAND_PCT:g} % within {1e3 * mt.TARGET_SMALL_SETTLE_S:g} ms (steps up to
+{mt.TARGET_SMALL_STEP_PCT:g} %) or {mt.TARGET_BOUND_FACTOR:g}x the time-optimal bound, overshoot <= {mt.TARGET_OVERSHOOT_PCT:g} %.
+Each row gives the commanded step and the true position at its start
+(start %), from which direction and overshoot are judged.
+
+Exit status: 0 if every hold of every controller passes (PASS), 1 if any hold
+fails (FAIL), 2 for bad input."""
 
 
 SCHEDULER_RE = re.compile(r"^(tcp|tls|inproc|ucx)://[^\s:/]+(:\d+)?$|^[^\s:/]+:\d+$")
@@ -83,7 +98,7 @@ SCHEDULER_RE = re.compile(r"^(tcp|tls|inproc|ucx)://[^\s:/]+(:\d+)?$|^[^\s:/]+:\
 def cmd_sweep(args: argparse.Namespace) -> int:
     from .cli import write_json
     from .outputs import OutputFiles
-    from .sweep import load_tolerances, plot_sweep, run_sweep
+    from .sweep import load_tolerances, pass_rate_text, plot_sweep, run_sweep
     from .valve import load_valve
 
     valve = load_valve(args.valve)
@@ -113,11 +128,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         plot_sweep(res, paths["distributions.png"])
     for c, s in res["summary"].items():
         e = s["worst_abs_error_pct"]
-        feas = s.get("pass_rate_feasible")
-        feas_txt = f" ({100 * feas:.1f} % of the feasible)" if feas is not None and s.get("n_infeasible") else ""
+        print(f"{c:>13}: {pass_rate_text(s)}")
         print(
-            f"{c:>13}: pass {100 * s['pass_rate']:.1f} % of {s['n']}{feas_txt}, hunting {100 * s['hunting_rate']:.1f} %, "
-            f"worst |error| p50 {e['p50']:.3f} p99 {e['p99']:.3f} %"
+            f"{'':>13}  hunting {100 * s['hunting_rate']:.1f} %, worst |error| p50 {e['p50']:.3f} p99 {e['p99']:.3f} %"
         )
     if args.calibration_mode == "b":
         failed = res["identification_failed"]
@@ -141,7 +154,10 @@ def register(sub: Any) -> None:
     b.set_defaults(func=cmd_bound)
 
     s = sub.add_parser(
-        "staircase", help="staircase 0-10-30-80-50-51-49-5-95-60-59.5 %% (1 s holds) with the precision targets"
+        "staircase",
+        help="staircase 0-10-30-80-50-51-49-5-95-60-59.5 %% (1 s holds) with the precision targets",
+        description=staircase_help(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     _valve_arg(s)
     s.add_argument("--controllers", type=_controllers, default=("precision",), help="comma-separated (precision)")

@@ -89,15 +89,61 @@ def _load_cal(path: str | None) -> Any:
 def _summary(controller: str, m: dict[str, Any], start_pct: float) -> str:
     st = "never" if m["settling_time_s"] is None else f"{m['settling_time_s']:.3f} s"
     return (
-        f"{controller} {start_pct:g} -> {m['setpoint_pct']:g} %: final {m['final_pct']:.2f} % "
+        f"{controller} {start_pct:.4g} -> {m['setpoint_pct']:g} %: final {m['final_pct']:.2f} % "
         f"(error {m['steady_error_pct']:+.2f} %), pp {m['pp_last_1s_pct']:.2f} % over the last "
         f"{m['pp_window_s']:.2g} s, hunting {'yes' if m['hunting'] else 'no'}, "
         f"settling {st} (band {m['settling_band_pct']:g} %)"
     )
 
 
-def cmd_simulate(args: argparse.Namespace) -> int:
+PLOT_SUFFIXES = (".png", ".pdf", ".svg")
+
+
+def _check_outputs(args: argparse.Namespace) -> None:
+    """Suffixes and distinct paths of the output files, before anything runs."""
     from .logs import LOG_SUFFIXES
+
+    if args.log and Path(args.log).suffix.lower() not in LOG_SUFFIXES:
+        raise EgrctlError(f"log file must end in .csv or .mf4, got {Path(args.log).name}")
+    if args.plot and Path(args.plot).suffix.lower() not in PLOT_SUFFIXES:
+        raise EgrctlError(f"plot file must end in .png, .pdf or .svg, got {Path(args.plot).name}")
+    seen: dict[Path, str] = {}
+    for opt in ("json", "plot", "log"):
+        path = getattr(args, opt)
+        if path:
+            key = Path(path).resolve()
+            if key in seen:
+                raise EgrctlError(f"--{seen[key]} and --{opt} name the same file {path}; give each its own")
+            seen[key] = opt
+
+
+def _valve_file(valve: Valve) -> str | None:
+    """The absolute path of the file a valve was read from (None for one built in memory)."""
+    path = Path(valve.source)
+    return str(path.resolve()) if path.is_file() else None
+
+
+def _run_info(args: argparse.Namespace, valve: Valve, setpoint: Any, current: float | None) -> dict[str, Any]:
+    """Everything needed to repeat the run, for the JSON output."""
+    steps = isinstance(setpoint, list)
+    return {
+        "valve": valve.name,
+        "valve_file": _valve_file(valve),
+        "calibration_file": None if args.calibration is None else str(Path(args.calibration).resolve()),
+        "controller": args.controller,
+        "setpoint_pct": None if steps or current is not None else setpoint,
+        "steps": [list(s) for s in setpoint] if steps else None,
+        "steps_spec": args.steps,
+        "current_A": current,
+        "from_pct": args.from_pct,
+        "duration_s": args.duration,
+        "seed": args.seed,
+        "substeps": args.substeps,
+        "set": parse_options(args.set),
+    }
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
     from .outputs import OutputFiles
     from .plots import plot_response
     from .sil import simulate
@@ -105,8 +151,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     valve = load_valve(args.valve)
     if args.log_every < 1:
         raise EgrctlError(f"--log-every must be >= 1, got {args.log_every}")
-    if args.log and Path(args.log).suffix.lower() not in LOG_SUFFIXES:
-        raise EgrctlError(f"log file must end in .csv or .mf4, got {Path(args.log).name}")
+    _check_outputs(args)
     if args.steps and args.setpoint is not None:
         raise EgrctlError("give either --setpoint or --steps, not both")
     current = None
@@ -115,6 +160,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             raise EgrctlError("--controller current needs --current AMPS (the current reference)")
         if args.steps or args.setpoint is not None:
             raise EgrctlError("--controller current takes --current, not --setpoint/--steps")
+        i_max = valve.params["i_max_A"]
+        if abs(args.current) > i_max:
+            raise EgrctlError(
+                f"--current {args.current:g} A is outside the valid range -{i_max:g}..{i_max:g} A "
+                f"(i_max_A of valve {valve.name})"
+            )
         setpoint: Any = args.from_pct
         current = args.current
     elif args.current is not None:
@@ -143,21 +194,23 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         )
         m = res["metrics"]
         if json_tmp:
-            write_json(json_tmp, dict(m, valve=valve.name, segments=res["segments"]))
+            run = _run_info(args, valve, setpoint, current)
+            write_json(json_tmp, dict(m, valve=valve.name, run=run, segments=res["segments"] or None))
         if plot_tmp:
-            plot_response(res["arrays"], plot_tmp, f"{valve.name}: {args.controller}", m)
+            what = args.controller if current is None else f"current {current:g} A"
+            plot_response(res["arrays"], plot_tmp, f"{valve.name}: {what}", m if m["mode"] == "position" else None)
         if log_tmp:
             write_sil_log(log_tmp, res["arrays"], valve.params["vbat_V"], every=args.log_every)
-    if current is not None:
+    if m["mode"] != "position":
         a = res["arrays"]
+        what = args.controller if current is None else f"current {current:g} A"
         print(
-            f"current {current:g} A from {args.from_pct:g} %: final position {a['position_pct'][-1]:.2f} %, "
+            f"{what} from {args.from_pct:g} %: final position {a['position_pct'][-1]:.2f} %, "
             f"measured current {a['current_meas_A'][-100:].mean():.2f} A"
         )
     else:
-        starts = [args.from_pct] + [seg["setpoint_pct"] for seg in res["segments"][:-1]]
-        for seg, start in zip(res["segments"], starts, strict=True):
-            print(f"t = {seg['t0']:g} s: " + _summary(args.controller, seg, start))
+        for seg in res["segments"]:  # each from where the valve really was at its start
+            print(f"t = {seg['t0']:g} s: " + _summary(args.controller, seg, seg["start_pct"]))
     print(f"{m['sim_seconds']:g} simulated s, {m['sim_seconds'] / max(m['wall_seconds'], 1e-9):,.0f}x real time")
     return 0
 
@@ -166,11 +219,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def run_paper(valve: Valve, seed: int = 0) -> tuple[dict[str, Any], dict[str, Any]]:
-    """All experiments of DESIGN section 3; returns (metrics, arrays per experiment)."""
+    """All experiments of DESIGN section 3; returns (metrics, arrays per experiment).
+
+    metrics also names the valve, its file and the seed, so that the run can be repeated.
+    """
     from .sil import simulate
 
     d = derived(valve)
-    metrics: dict[str, Any] = {}
+    metrics: dict[str, Any] = {"valve": valve.name, "valve_file": _valve_file(valve), "seed": seed}
     arrays: dict[str, Any] = {}
     for key, pos in (("fig4", 0.0), ("fig4_mid_stroke", 50.0)):
         ramp = current_ramp(valve, position_pct=pos, rate_A_per_s=10.0, seed=seed)
@@ -210,6 +266,70 @@ def _fmt(x: Any, unit: str = "", nd: int = 2, none: str = "never") -> str:
     return f"{x:.{nd}f}{unit}"
 
 
+def _rest(m: dict[str, Any], what: str = "") -> str:
+    if m["rest_time_s"] is None:
+        return (
+            f"is still moving at the end of the run (pp {m['pp_last_1s_pct']:.3f} % over the last "
+            f"{m['pp_window_s']:.2g} s, {m['slips_per_s']:.0f} slips/s)"
+        )
+    return f"comes to rest after {m['rest_time_s']:.3f} s{what}"
+
+
+def _settles(m: dict[str, Any]) -> str:
+    band = f"band {m['settling_band_pct']:g} %"
+    if m["settling_time_s"] is None:
+        return f"never settles ({band}{', hunting' if m['hunting'] else ''})"
+    return f"settles in {m['settling_time_s']:.3f} s ({band})"
+
+
+def _times_longer(m: dict[str, Any], ref: dict[str, Any]) -> str:
+    if m["rest_time_s"] is None or not ref["rest_time_s"]:
+        return ""
+    return f" ({m['rest_time_s'] / ref['rest_time_s']:.0f}x the 100 % step)"
+
+
+def _slips_note(p: dict[str, Any]) -> str:
+    """What the slips in the last second of the Fig. 10 proposed run mean."""
+    slips, pp = p["slips_per_s"], p["pp_last_1s_pct"]
+    if p["hunting"]:
+        return f"; it does not come to rest: {slips:.0f} slips/s keep it moving by {pp:.3f} % peak-to-peak"
+    if slips <= 0:
+        return ""
+    by = "less than 0.001 %" if pp < 0.0005 else f"at most {pp:.3f} %"
+    return f"; it rests right at breakaway, so current noise gives {slips:.0f} micro-slips/s that move it by {by}"
+
+
+ABOUT = 1.1  # "about Ts/Kp": the estimate leaves out the spring's Coulomb friction
+
+
+def _residual_note(valve: Valve, p: dict[str, Any]) -> str:
+    """The paragraph on the Fig. 10 proposed residual error, following this run's numbers."""
+    paper_final = PAPER["fig10_proposed_final_pct"]
+    final, err = p["final_pct"], p["steady_error_pct"]
+    if p["hunting"]:
+        return (
+            f"In this run the proposed controller does not come to rest at 80 %: it keeps hunting (pp "
+            f"{p['pp_last_1s_pct']:.2f} % in the last 1 s, {p['slips_per_s']:.0f} slips/s, mean {final:.2f} %), "
+            f"so there is no friction-limited rest position to compare with the paper's {paper_final} %."
+        )
+    from .tuning import firmware_config
+
+    kp = firmware_config(valve, "proposed").proposed.kp_A_per_pct
+    bound = valve.params["Ts_Nm"] / valve.params["kt_Nm_per_A"] / kp
+    side = "above it too" if err >= 0.005 else "below it" if err <= -0.005 else "right on it"
+    size = (
+        f"both errors are within about Ts/Kp ({PAPER['fig10_proposed_error_pct']} % and {abs(err):.2f} %)."
+        if abs(err) <= ABOUT * bound
+        else f"its error is {abs(err) / bound:.1f}x Ts/Kp, more than the friction limit explains."
+    )
+    return (
+        "The proposed controller's residual error is friction-limited: once the integrator is frozen inside the "
+        f"band, the valve stays wherever its last stick-slip jump left it, up to about Ts/Kp = {bound:.1f} % from "
+        "the target. Which side it lands on depends on the last jump: the paper's valve stopped above the "
+        f"reference ({paper_final} %), this run stops {side} ({final:.2f} %, error {err:+.2f} %); {size}"
+    )
+
+
 def paper_report(valve: Valve, m: dict[str, Any]) -> str:
     f4, f4m = m["fig4"], m["fig4_mid_stroke"]
     c, p = m["fig10_conventional"], m["fig10_proposed"]
@@ -240,18 +360,12 @@ def paper_report(valve: Valve, m: dict[str, Any]) -> str:
             f"opening {idn['static_friction_A']['opening']:.2f} A, closing {idn['static_friction_A']['closing']:.2f} A "
             f"(average over positions), viscous gain {idn['viscous_gain_A_per_rpm']:.5f} A/rpm",
         ),
-        (
-            "Fig. 9: proposed 0 -> 100 %",
-            "fast",
-            f"settles in {_fmt(p100['settling_time_s'], ' s', 3)} (band {p100['settling_band_pct']:g} %), "
-            f"comes to rest after {_fmt(p100['rest_time_s'], ' s', 3, none='(still moving at the end)')}",
-        ),
+        ("Fig. 9: proposed 0 -> 100 %", "fast", f"{_settles(p100)}, {_rest(p100)}"),
         (
             "Fig. 9: proposed 0 -> 10 %",
             "much longer than 100 %",
-            f"comes to rest after {_fmt(p10['rest_time_s'], ' s', none='(still moving at the end)')} of stick-slip "
-            f"steps, final {_fmt(p10['final_pct'], ' %')}, settling (band {p10['settling_band_pct']:g} %) "
-            f"{_fmt(p10['settling_time_s'], ' s')}",
+            f"{_rest(p10, ' of stick-slip steps')}{_times_longer(p10, p100)}, final {_fmt(p10['final_pct'], ' %')}, "
+            f"{_settles(p10)}",
         ),
         (
             "Fig. 10: conventional 0 -> 80 %",
@@ -263,13 +377,7 @@ def paper_report(valve: Valve, m: dict[str, Any]) -> str:
             "Fig. 10: proposed 0 -> 80 %",
             f"{PAPER['fig10_proposed_final_pct']} % (error {PAPER['fig10_proposed_error_pct']} %), no vibration",
             f"{_fmt(p['final_pct'], ' %')} (error {p['steady_error_pct']:+.2f} %), pp {_fmt(p['pp_last_1s_pct'], ' %', 3)} "
-            f"in the last 1 s, hunting {_fmt(p['hunting'])}"
-            + (
-                f"; it rests right at breakaway, so current noise gives {p['slips_per_s']:.0f} micro-slips/s"
-                f" that move it by less than {max(p['pp_last_1s_pct'], 0.001):.3f} %"
-                if p["slips_per_s"] > 0
-                else ""
-            ),
+            f"in the last 1 s, hunting {_fmt(p['hunting'])}{_slips_note(p)}",
         ),
     ]
     lines = [
@@ -283,11 +391,7 @@ def paper_report(valve: Valve, m: dict[str, Any]) -> str:
         "|---|---|---|",
         *[f"| {a} | {b} | {cc} |" for a, b, cc in rows],
         "",
-        "The proposed controller's residual error is friction-limited: once the integrator is frozen inside the "
-        "band, the valve stays wherever its last stick-slip jump left it, up to about Ts/Kp = "
-        f"{valve.params['Ts_Nm'] / valve.params['kt_Nm_per_A'] / 3.0:.1f} % from the target. Which side it lands "
-        "on depends on the last jump: the paper's valve stopped above the reference (83.4 %), this run stops "
-        "below it; the size of the error is what the two share.",
+        _residual_note(valve, p),
         "",
         "Figures: fig4.png, fig4_mid_stroke.png, fig9.png, fig10.png. All numbers: metrics.json.",
         "",
@@ -356,7 +460,7 @@ def register(sub: Any) -> None:
     s.add_argument("--calibration", default=None, help="calibration TOML from `egrctl identify`")
     s.add_argument("--substeps", type=int, default=4, help="plant sub-steps per 50 us period (4)")
     s.add_argument("--json", default=None, help="write metrics JSON here")
-    s.add_argument("--plot", default=None, help="write a PNG plot here")
+    s.add_argument("--plot", default=None, help="write a plot here (.png, .pdf or .svg)")
     s.add_argument("--log", default=None, help="write a log here (.csv or .mf4)")
     s.add_argument("--log-every", type=int, default=1, help="log every N-th 50 us sample (1)")
     s.set_defaults(func=cmd_simulate)

@@ -29,6 +29,7 @@ Results (DESIGN section 6), all in A-eq (torque / kt):
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -46,6 +47,8 @@ LOG_DECIM = 10  # bench log at 2 kHz (current averaged over each row)
 
 PH_STRIBECK, PH_SPRING, PH_VISCOUS, PH_STATIC, PH_DONE, PH_ABORTED = 1, 2, 3, 4, 5, 6
 SUB_TRANSIT, SUB_OPEN, SUB_CLOSE, SUB_SETTLE, SUB_RAMP_OPEN, SUB_RAMP_CLOSE, SUB_BRAKE = range(7)
+PHASE_NAMES = {PH_STRIBECK: "Stribeck sweep", PH_SPRING: "spring map", PH_VISCOUS: "100/300 rpm", PH_STATIC: "static"}
+ABORT_NO_MOTION, ABORT_NO_BREAKAWAY = 1, 2
 ABORT_REASONS = {
     1: "the valve did not move (no motion within the timeout)",
     2: "no breakaway before the current limit",
@@ -102,14 +105,34 @@ def run_bench(valve: Valve, seed: int = 0, max_s: float = 300.0, **overrides: fl
         setattr(log_c, k, ffi.cast("uint32_t *" if a.dtype == np.uint32 else "double *", ffi.from_buffer(a)))
     n = lib.egr_sil_ident_run(model, state, ident, n_max, LOG_DECIM, 100 * LOG_DECIM, rows, log_c)
     if ident.phase == PH_ABORTED:
-        raise EgrctlError(
-            f"identification aborted in phase {ident.code // 10000} step {(ident.code // 10) % 1000}: "
-            f"{ABORT_REASONS.get(ident.abort_reason, f'reason {ident.abort_reason}')}"
-        )
+        raise EgrctlError(_abort_message(valve, ident, state, arrs["phase"][:n]))
     if ident.phase != PH_DONE:
         raise EgrctlError(f"identification did not finish within {max_s:g} s of simulated time")
     log = {k: a[:n].astype(float) for k, a in arrs.items()}
     return log
+
+
+def _abort_message(valve: Valve, ident: Any, state: Any, codes: np.ndarray) -> str:
+    """Where and why the bench run aborted; names the current limit when the breakaway needs more."""
+    live = codes[(codes // 10000 >= PH_STRIBECK) & (codes // 10000 <= PH_STATIC)]
+    code = int(live[-1]) if live.size else int(ident.code)  # the abort code itself says phase 6
+    ph = code // 10000
+    msg = (
+        f"identification aborted in phase {ph}{f' ({PHASE_NAMES[ph]})' if ph in PHASE_NAMES else ''} "
+        f"step {(code // 10) % 1000}: {ABORT_REASONS.get(ident.abort_reason, f'reason {ident.abort_reason}')}"
+    )
+    if ident.abort_reason in (ABORT_NO_MOTION, ABORT_NO_BREAKAWAY):
+        ramp = ident.sub in (SUB_RAMP_OPEN, SUB_RAMP_CLOSE)
+        opening = ident.sub == SUB_RAMP_OPEN if ramp else bool(ident.move_up)
+        p = valve.params
+        # at standstill: the spring (pushes closed) plus the static friction capacity there
+        need = (state.cap + state.spring_el if opening else state.cap - state.spring_el) / p["kt_Nm_per_A"]
+        if need > p["i_max_A"]:
+            msg += (
+                f"; {'opening' if opening else 'closing'} the valve from {state.pos_true_pct:.3g} % needs "
+                f"{need:.3g} A (spring + static friction), more than i_max_A = {p['i_max_A']:g} A"
+            )
+    return msg
 
 
 # ---------------------------------------------------------------- analysis
@@ -338,8 +361,71 @@ def _static(log: dict[str, np.ndarray], cd: _Codes, sp: dict[str, Any]) -> dict[
     }
 
 
-def analyse(log: dict[str, np.ndarray], points: np.ndarray = TABLE_POINTS, source: str = "<log>") -> dict[str, Any]:
-    """The DESIGN section 6 keys from a bench log, plus the Calibration and plot data."""
+SPEED_WINDOW_S = 0.1  # windows of the speed-unit check
+SPEED_RATIO_MAX = 3.0  # position-implied / logged speed outside 1/3..3: a wrong unit, not a geometry guess
+SPEED_UNIT_HINTS = ((30.0 / math.pi, "rad/s"), (60.0, "rev/s"), (1.0 / 6.0, "deg/s"))
+
+
+def _check_speed_unit(log: dict[str, np.ndarray], valve: Valve, source: str) -> None:
+    """speed_rpm against the motor speed the position channel implies through the valve kinematics.
+
+    In windows of 0.1 s where the valve moves more than 2 % of the motor stroke, the motor angle
+    travelled according to position_pct (through the crank geometry of `valve`) is compared with
+    the integral of speed_rpm. The median ratio is 1 for a correct log (the position lag and
+    quantisation are small against such moves); a crank geometry guessed from another valve of
+    this kind shifts it by well under the factor 3 allowed, a wrong unit by 6 (deg/s), 9.55
+    (rad/s), 60 (rev/s) or the gear ratio (load-side speed).
+    """
+    m = c_model(valve)
+    grid = np.linspace(0.0, 100.0, 1001)
+    theta_of = np.array([lib.egr_plant_theta_from_pct(m, float(x)) for x in grid])
+    t = log["time_s"]
+    th_pos = np.interp(log["position_pct"], grid, theta_of)
+    th_spd = np.cumsum(log["speed_rpm"] * RPM * np.diff(t, prepend=t[0]))
+    edges = np.unique(np.searchsorted(t, np.arange(t[0], t[-1], SPEED_WINDOW_S)))
+    d_pos, d_spd = np.diff(th_pos[edges]), np.diff(th_spd[edges])
+    moving = np.abs(d_pos) > 0.02 * theta_of[-1]
+    if np.count_nonzero(moving) < 10:
+        return  # too little motion to judge; the procedures report what is missing
+    d_pos, d_spd = d_pos[moving], d_spd[moving]
+    kin = f"position_pct through the crank kinematics of valve {valve.name!r}"
+    against = float(np.mean(d_pos * d_spd < 0))
+    if against > 0.5:
+        raise EgrctlError(
+            f"{source}: speed_rpm has the opposite sign of the motion implied by {kin} in {100 * against:.0f} % "
+            "of the moving 0.1 s windows: + must be the opening direction; the channel is inverted"
+        )
+    ratio = float(np.median(np.abs(d_pos) / np.maximum(np.abs(d_spd), 1e-12)))
+    if not 1.0 / SPEED_RATIO_MAX <= ratio <= SPEED_RATIO_MAX:
+        hints = [*SPEED_UNIT_HINTS, (valve.params["gear_ratio"], "rpm of the crank, after the gear")]
+        guess = [u for f, u in hints if abs(ratio / f - 1.0) < 0.15]
+        why = f" ({guess[0]}?)" if guess else ""
+        raise EgrctlError(
+            f"{source}: the motor speed implied by {kin} is {ratio:.3g}x speed_rpm (median of {d_pos.size} "
+            f"moving 0.1 s windows; a plausible log is within 1/{SPEED_RATIO_MAX:g}..{SPEED_RATIO_MAX:g}x): "
+            f"speed_rpm is in the wrong unit{why}; it must be the motor speed in rpm"
+        )
+
+
+def _check_current_sign(sp: dict[str, Any], source: str) -> None:
+    """Friction opposes the motion: opening passes draw more current than closing ones."""
+    half = float(np.median(sp["half"]))
+    if half < 0:
+        raise EgrctlError(
+            f"{source}: the spring-map opening passes draw {-2 * half:.3g} A less current than the closing "
+            "passes (a negative friction): current_A has the wrong sign; + must be the current that opens "
+            "the valve, so the channel (or the sensor wiring) is inverted"
+        )
+
+
+def analyse(
+    log: dict[str, np.ndarray], points: np.ndarray = TABLE_POINTS, source: str = "<log>", valve: Valve | None = None
+) -> dict[str, Any]:
+    """The DESIGN section 6 keys from a bench log, plus the Calibration and plot data.
+
+    `valve` gives the crank kinematics for the speed-unit check of a recorded log (`egrctl identify`
+    passes --valve, else valves/default.toml); without it, e.g. for a SIL bench log, there is no check.
+    """
     if "phase" not in log:
         raise EgrctlError(
             f"{source}: the identification needs channel 'phase' (the firmware's procedure step code "
@@ -368,10 +454,16 @@ def analyse(log: dict[str, np.ndarray], points: np.ndarray = TABLE_POINTS, sourc
         raise EgrctlError(
             f"{source}: log too short or incomplete: no {', '.join(missing)} procedure in the phase channel"
         )
-    strb = _stribeck(log, cd, 40.0, 60.0)
-    sp = _spring(log, cd)
-    vis = _viscous(log, cd, sp)
-    st = _static(log, cd, sp)
+    if valve is not None:
+        _check_speed_unit(log, valve, source)
+    # bad logs make the fits ill-conditioned: they end in one error line below, not numpy warnings
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore")
+        sp = _spring(log, cd)
+        _check_current_sign(sp, source)
+        strb = _stribeck(log, cd, 40.0, 60.0)
+        vis = _viscous(log, cd, sp)
+        st = _static(log, cd, sp)
     pts = np.asarray(points, dtype=float)
     el = _el(sp, pts)
     col = _col(sp, pts)

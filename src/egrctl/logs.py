@@ -13,7 +13,10 @@ Channels (names as written by egrctl; map other names with a channel map):
 | `phase`        | -    | required for identification  | procedure step id of the firmware (egrfw_ident_t.code: phase*10000 + step*10 + sub); the procedures are segmented by it |
 
 `read_log` accepts a log without the last two (e.g. a controller run), but
-`egrctl identify` refuses it.
+`egrctl identify` refuses it. `egrctl identify` also refuses a `speed_rpm`
+that disagrees in unit or sign with the motor speed implied by `position_pct`
+through the crank kinematics of the valve (e.g. a speed in rad/s), and a
+`current_A` of inverted sign (friction that would come out negative).
 
 In MDF4 files `time_s` may also be the master channel (the timestamps).
 A channel map (TOML file with `name = "log name"` lines, optionally under a

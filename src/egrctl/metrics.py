@@ -1,14 +1,22 @@
 """The metric definitions (DESIGN section 4), the only place they are computed.
 
 All on the true plant position, in % of stroke, for one step at t0 that holds
-until t1 (the end of the run or the next step):
+until t1 (the end of the run or the next step). A step is judged from where the
+valve really is at t0 (Segment.start_pct, the true position), not from where the
+previous setpoint asked it to be: a valve that stopped short, or never moved,
+makes its next move from there. Segment.from_setpoint_pct keeps the commanded
+step (previous setpoint -> setpoint) for labels and step-size targets.
 
 - final_pct: mean over the last 0.1 s; steady_error_pct = final_pct - setpoint;
 - pp_last_1s_pct: peak-to-peak over the last 1 s; hunting when > 0.2 %; a hold
   shorter than 2 s is judged on its second half (pp_window_s says which);
 - settling_time_s: from t0 until the position stays inside +-band_pct to the end
   (null if it never does, or if hunting); the band used is settling_band_pct;
-- overshoot_pct: largest excursion past the setpoint in the step direction;
+- start_pct: the true position at t0 (the previous setpoint when no position
+  was given to segments_from_setpoint: the old assumption that it was reached);
+- overshoot_pct: largest excursion past the setpoint in the direction of the
+  actual move, from start_pct towards the setpoint; 0 for a valve that does not
+  reach the setpoint (e.g. one that does not move at all);
 - slips_per_s: stick-to-slip transitions per second over the pp window;
 - rest_time_s: from t0 until the valve last moved (null if still moving in the
   last 0.1 s): how long stick-slip ratcheting goes on.
@@ -32,10 +40,22 @@ def paper_band_pct(setpoint_pct: float) -> float:
 
 @dataclass(frozen=True)
 class Segment:
+    """One setpoint step: setpoint_pct from t0 to t1.
+
+    start_pct is where the valve is at t0 (the true position); from_setpoint_pct is the
+    previous setpoint, the commanded start of the step (None: the same as start_pct).
+    """
+
     t0: float
     t1: float
     setpoint_pct: float
     start_pct: float
+    from_setpoint_pct: float | None = None
+
+    @property
+    def commanded_from_pct(self) -> float:
+        """The start of the commanded step: the previous setpoint."""
+        return self.start_pct if self.from_setpoint_pct is None else self.from_setpoint_pct
 
 
 def step_metrics(
@@ -71,6 +91,7 @@ def step_metrics(
         settling = None
     else:
         settling = float(ts[outside[-1] + 1] - seg.t0)
+    # the direction of the move the valve really has to make, from where it is at t0
     direction = np.sign(seg.setpoint_pct - seg.start_pct) or 1.0
     overshoot = float(max(0.0, np.max(err * direction)))
     slips = int(np.count_nonzero((st[:-1] == 1) & (st[1:] == 0) & last_pp[1:]))
@@ -83,6 +104,7 @@ def step_metrics(
         rest = float(ts[moving[-1] + 1] - seg.t0)
     window = pp_window_s or 1.0
     return {
+        "start_pct": seg.start_pct,
         "final_pct": final,
         "steady_error_pct": final - seg.setpoint_pct,
         "pp_last_1s_pct" if pp_key_1s else f"pp_last_{requested_window_s:g}s_pct": pp,
@@ -96,8 +118,15 @@ def step_metrics(
     }
 
 
-def segments_from_setpoint(t: np.ndarray, setpoint: np.ndarray, start_pct: float) -> list[Segment]:
-    """One segment per constant stretch of the setpoint array."""
+def segments_from_setpoint(
+    t: np.ndarray, setpoint: np.ndarray, start_pct: float, position_pct: np.ndarray | None = None
+) -> list[Segment]:
+    """One segment per constant stretch of the setpoint array.
+
+    start_pct is the position at the start of the run. With position_pct (the true position,
+    one sample per t) each later segment starts where the valve really is at its t0; without
+    it, at the previous setpoint (which assumes every target was reached).
+    """
     change = np.flatnonzero(np.diff(setpoint) != 0) + 1
     starts = np.concatenate(([0], change))
     ends = np.concatenate((change, [t.size]))
@@ -106,7 +135,8 @@ def segments_from_setpoint(t: np.ndarray, setpoint: np.ndarray, start_pct: float
     dt = t[1] - t[0] if t.size > 1 else 0.0
     for a, b in zip(starts, ends, strict=True):
         sp = float(setpoint[a])
-        segs.append(Segment(float(t[a]), float(t[b - 1] + dt), sp, prev))
+        actual = prev if position_pct is None or a == 0 else float(position_pct[a])
+        segs.append(Segment(float(t[a]), float(t[b - 1] + dt), sp, actual, prev))
         prev = sp
     return segs
 
@@ -135,7 +165,8 @@ def target_hold_metrics(
     """step_metrics on the issue-5 windows plus the pass/fail of each target."""
     m = step_metrics(t, position_pct, stuck, seg, TARGET_BAND_PCT, pp_window_s=TARGET_PP_WINDOW_S)
     pp = float(m[f"pp_last_{TARGET_PP_WINDOW_S:g}s_pct"])  # type: ignore[arg-type]
-    limit = settle_limit_s(seg.setpoint_pct - seg.start_pct, bound_s)
+    # the settling target is that of the commanded step, like the bound it scales
+    limit = settle_limit_s(seg.setpoint_pct - seg.commanded_from_pct, bound_s)
     settle = m["settling_time_s"]
     ok_pp = pp <= TARGET_PP_PCT
     ok_err = abs(float(m["steady_error_pct"])) <= TARGET_ERROR_PCT  # type: ignore[arg-type]

@@ -5,6 +5,8 @@ temporary path it gets back, and the files only take their final names when
 the whole command succeeded. On any error every temporary file is removed, as
 is every folder the command created, so a failed run leaves nothing behind.
 Folders are created (and so checked for writability) before the work starts.
+An error that names a temporary file is reworded to name the final one, and
+the same final path cannot be asked for twice.
 """
 
 from __future__ import annotations
@@ -37,6 +39,9 @@ class OutputFiles:
     def path(self, final: str | Path) -> Path:
         """A temporary path to write `final` to; it is renamed on success."""
         final = Path(final)
+        same = [f for _, f in self._pending if f.resolve() == final.resolve()]
+        if same:
+            raise EgrctlError(f"{final} is given for two outputs of this command ({same[0]} too)")
         self.folder(final.parent)
         if final.is_dir():
             raise EgrctlError(f"cannot write {final}: it is a folder")
@@ -60,10 +65,21 @@ class OutputFiles:
                 self._discard()
                 raise EgrctlError(f"cannot write {final}: {e.strerror}") from None
         self._discard()
+        if isinstance(exc, EgrctlError) and exc.args:
+            exc.args = (self._final_names(str(exc.args[0])), *exc.args[1:])
+
+    def _final_names(self, message: str) -> str:
+        """An error about a temporary file names the file the user asked for."""
+        for tmp, final in self._pending:
+            message = message.replace(str(tmp), str(final))
+        return message
 
     def _discard(self) -> None:
         for tmp, _ in self._pending:
-            tmp.unlink(missing_ok=True)
+            try:
+                tmp.unlink(missing_ok=True)
+            except OSError:  # e.g. a folder in the way: not ours to remove
+                pass
         for d in reversed(self._made_dirs):
             try:
                 d.rmdir()  # only if still empty

@@ -128,6 +128,16 @@ def simulate_open_loop(
     return rec.arrays
 
 
+# quasi-static breakaway test: |rate| within these limits (A/s). Measured on the default, low- and
+# high-friction valves, Karnopp and LuGre, opening and closing, from 0, 50 and 100 %: the static
+# friction stays within 0.75 % of Ts + spring Coulomb up to 200 A/s (1.3 % at 300 A/s); below
+# 0.5 A/s a ramp takes minutes of simulated time for nothing (0.00 % error from 0.5 A/s down).
+RAMP_RATE_MIN_A_PER_S = 0.5
+RAMP_RATE_MAX_A_PER_S = 200.0
+RAMP_MAX_DURATION_S = 60.0  # 1.2 M samples: bounds the run time and memory of one ramp
+RAMP_TAIL_S = 0.2  # held at the end current after the ramp (the speed jump of Fig. 4)
+
+
 def current_ramp(
     valve: Valve,
     position_pct: float = 50.0,
@@ -143,12 +153,18 @@ def current_ramp(
 
     At standstill there is no back-EMF, so a slow voltage ramp v = R*i_ref(t)
     is a current ramp; no controller is involved. With compensate_spring the
-    ramp starts at the elastic spring torque of the start position (in A-eq).
-    After breakaway the back-EMF pulls the current down: the paper's Fig. 4.
+    ramp starts at the elastic spring torque of the start position (in A-eq);
+    the plant starts at that current, so the valve is held where it is. After
+    breakaway the back-EMF pulls the current down: the paper's Fig. 4.
+    |rate_A_per_s| must be within RAMP_RATE_MIN_A_PER_S..RAMP_RATE_MAX_A_PER_S.
     """
     p = valve.params
-    if not math.isfinite(rate_A_per_s) or rate_A_per_s == 0:
-        raise EgrctlError(f"ramp rate must be finite and non-zero, got {rate_A_per_s!r}")
+    lo, hi = RAMP_RATE_MIN_A_PER_S, RAMP_RATE_MAX_A_PER_S
+    if not lo <= abs(float(rate_A_per_s)) <= hi:  # NaN fails too
+        raise EgrctlError(
+            f"ramp rate must be {lo:g}..{hi:g} A/s in magnitude (negative: a closing ramp) for a "
+            f"quasi-static breakaway test, got {rate_A_per_s!r}"
+        )
     pos = _check_position(position_pct)
     model = c_model(valve, substeps)
     theta = lib.egr_plant_theta_from_pct(model, pos)
@@ -156,40 +172,74 @@ def current_ramp(
     i0 = (spring_A if compensate_spring else 0.0) if i_start_A is None else i_start_A
     i1 = math.copysign(p["i_max_A"], rate_A_per_s) if i_stop_A is None else i_stop_A
     if duration_s is None:
-        duration_s = abs(i1 - i0) / abs(rate_A_per_s) + 0.2
+        duration_s = abs(i1 - i0) / abs(rate_A_per_s) + RAMP_TAIL_S
     if not duration_s > 0:
         raise EgrctlError(f"ramp duration must be positive, got {duration_s!r}")
+    if duration_s > RAMP_MAX_DURATION_S:
+        need = abs(i1 - i0) / (RAMP_MAX_DURATION_S - RAMP_TAIL_S)
+        unit = 10.0 ** (math.floor(math.log10(need)) - 2)
+        need = math.ceil(need / unit) * unit  # rounded up to 3 digits: the printed rate fits
+        raise EgrctlError(
+            f"a ramp from {i0:.3g} A to {i1:.3g} A at {abs(rate_A_per_s):g} A/s takes {duration_s:.4g} s, "
+            f"more than the {RAMP_MAX_DURATION_S:g} s limit: use a rate of at least {need:.3g} A/s"
+        )
     n = int(round(duration_s / PERIOD_S))
     t = np.arange(n) * PERIOD_S
     i_ref = i0 + rate_A_per_s * t
     i_ref = np.minimum(i_ref, i1) if rate_A_per_s > 0 else np.maximum(i_ref, i1)
-    duty = np.clip(i_ref * p["R_ohm"] / p["vbat_V"], -1.0, 1.0)
-    out = simulate_open_loop(valve, duty, substeps=substeps, seed=seed, position_pct=pos)
+    duty = np.ascontiguousarray(np.clip(i_ref * p["R_ohm"] / p["vbat_V"], -1.0, 1.0))
+    state = c_state(model, pos, seed)
+    state.i = float(duty[0] * p["vbat_V"] / p["R_ohm"])  # at rest at the start current: no L/R transient
+    rec = new_record(n)
+    lib.egr_plant_run_open_loop(model, state, n, ffi.cast("double *", ffi.from_buffer(duty)), ffi.NULL, rec.c)
+    out = rec.arrays
     out["current_ref_A"] = i_ref
     return out
 
 
-BREAKAWAY_SPEED_RPM = 5.0  # far above LuGre pre-sliding, far below the jump after breakaway
+BREAKAWAY_MOTION_RAD = 1e-6  # motor angle; a Karnopp valve does not move at all while it sticks
+LUGRE_PRESLIDING = 15.0  # LuGre: breakaway past this many Ts/sigma0 (the bristle pre-sliding travel)
 
 
 def breakaway(ramp: dict[str, np.ndarray], valve: Valve) -> dict[str, float]:
     """Breakaway from a standstill ramp: the raw peak current and the static friction.
 
-    Breakaway is the first time the motor exceeds 5 rpm (Karnopp: the first
-    slip; LuGre: past pre-sliding). The static friction is the peak current up
-    to then minus the elastic spring torque at that position, in A-eq, as in
-    the paper's procedure.
+    Breakaway is the first sample at which the motor angle has moved more than
+    BREAKAWAY_MOTION_RAD (1 urad, 1e-4 ADC counts of true position) from the
+    start in the ramp direction: a valve that creeps after breakaway is caught
+    at its first motion, however slow. With LuGre the threshold is
+    LUGRE_PRESLIDING * Ts/sigma0, past the bristle pre-sliding. The static
+    friction is the peak current up to then minus the elastic spring torque at
+    that position, in A-eq, as in the paper's procedure.
     """
-    fast = np.flatnonzero(np.abs(ramp["speed_rpm"]) > BREAKAWAY_SPEED_RPM)
-    if fast.size == 0:
-        raise EgrctlError("the valve never broke away during the ramp")
-    k0 = int(fast[0])
+    p = valve.params
+    th = ramp["theta_rad"] - ramp["theta_rad"][0]
     sign = 1.0 if ramp["current_ref_A"][-1] >= ramp["current_ref_A"][0] else -1.0
+    thr = BREAKAWAY_MOTION_RAD
+    if valve.friction_model == "lugre" and p["lugre_sigma0_Nm_per_rad"] > 0:
+        thr = max(thr, LUGRE_PRESLIDING * p["Ts_Nm"] / p["lugre_sigma0_Nm_per_rad"])
+    moved = np.flatnonzero(np.abs(th) > thr)
+    if moved.size == 0:
+        pos0 = float(ramp["position_pct"][0])
+        i_end = float(ramp["current_ref_A"][-1])
+        if (sign > 0 and pos0 >= 100.0 - 1e-9) or (sign < 0 and pos0 <= 1e-9):
+            stop, other = ("open", "a negative rate (closing)") if sign > 0 else ("closed", "a positive rate (opening)")
+            raise EgrctlError(
+                f"the valve never broke away: the ramp pushes it into its {stop} end stop "
+                f"({pos0:g} %); start away from the stop or ramp with {other}"
+            )
+        why = " (i_max_A of the valve): its breakaway needs more current" if abs(i_end) >= p["i_max_A"] else ""
+        raise EgrctlError(f"the valve never broke away during the ramp up to {i_end:.4g} A{why}")
+    k0 = int(moved[0])
+    if th[k0] * sign < 0:
+        raise EgrctlError(
+            f"the valve moved against the ramp direction at {ramp['t'][k0]:.4g} s: "
+            "the start current does not hold it against the spring"
+        )
     seg = ramp["current_A"][: k0 + 1] * sign
     kp = int(np.argmax(seg))
-    kt = valve.params["kt_Nm_per_A"]
     model = c_model(valve)
-    spring_A = lib.egr_plant_spring_elastic_Nm(model, ramp["theta_rad"][kp]) / kt
+    spring_A = lib.egr_plant_spring_elastic_Nm(model, ramp["theta_rad"][kp]) / p["kt_Nm_per_A"]
     peak = float(ramp["current_A"][kp])
     return {
         "breakaway_current_A": peak,

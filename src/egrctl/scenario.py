@@ -1,6 +1,10 @@
 """The issue-5 staircase scenario: 0->10->30->80->50->51->49->5->95->60->59.5 %, each held 1 s.
 
-The metric definitions and targets live in metrics.py (target_hold_metrics).
+The metric definitions and targets live in metrics.py (target_hold_metrics). Each hold
+is labelled with its commanded step (from_pct -> to_pct, the staircase levels) and also
+gives start_pct, the true position at its start: direction and overshoot are judged from
+there, so a valve that stopped short of the last level is not credited or blamed for a
+move it did not make.
 """
 
 from __future__ import annotations
@@ -61,23 +65,25 @@ def run_staircase(
         seed=seed,
     )
     a = r["arrays"]
-    segs = segments_from_setpoint(a["t"], a["setpoint_pct"], levels[0])
+    segs = segments_from_setpoint(a["t"], a["setpoint_pct"], levels[0], a["position_pct"])
     holds = []
     for seg, b in zip(segs, bounds, strict=True):
         m = target_hold_metrics(a["t"], a["position_pct"], a["stuck"], seg, b)
-        holds.append({"from_pct": seg.start_pct, "to_pct": seg.setpoint_pct, **m})
+        holds.append({"from_pct": seg.commanded_from_pct, "to_pct": seg.setpoint_pct, **m})
     return {"controller": controller, "holds": holds, "pass": all(h["pass"] for h in holds)}
 
 
 def format_table(res: dict[str, Any]) -> str:
+    """One row per hold: the commanded step, the true start position, metrics and pass."""
     rows = [
-        f"{'step %':>13} {'error %':>8} {'pp %':>6} {'settle ms':>9} {'limit ms':>8} {'bound ms':>8} {'over %':>6}  ok"
+        f"{'step %':>13} {'start %':>7} {'error %':>8} {'pp %':>6} {'settle ms':>9} {'limit ms':>8} "
+        f"{'bound ms':>8} {'over %':>6}  ok"
     ]
     for h in res["holds"]:
         st = "-" if h["settling_time_s"] is None else f"{1e3 * h['settling_time_s']:.1f}"
         bd = "-" if h["bound_s"] is None else f"{1e3 * h['bound_s']:.1f}"
         rows.append(
-            f"{h['from_pct']:>5g} -> {h['to_pct']:<5g} {h['steady_error_pct']:>+8.3f} {h['pp_pct']:>6.3f} {st:>9} "
+            f"{h['from_pct']:>5g} -> {h['to_pct']:<5g} {h['start_pct']:>7.2f} {h['steady_error_pct']:>+8.3f} {h['pp_pct']:>6.3f} {st:>9} "
             f"{1e3 * h['settle_limit_s']:>8.1f} {bd:>8} {h['overshoot_pct']:>6.3f}  {'yes' if h['pass'] else 'NO'}"
         )
     return "\n".join(rows)

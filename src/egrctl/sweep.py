@@ -6,6 +6,17 @@ cluster) with a rich progress bar; the summary has, per controller, the pass rat
 percentiles of |steady error| and of settling time relative to its target, and
 the hunting rate.
 
+Break-away at the current limit (static, opening direction: kt i_max against
+spring + Ts + Tcol sin, see breakaway_margin_Nm) splits the variants twice:
+  can_break_away_everywhere: at every hold level of the staircase. A variant
+     without it can still pass: the controller may never need a static
+     break-away, in the opening direction, at the levels where it cannot.
+  can_start_every_move: at the start of every opening move (0, 10, 30, 50 and
+     5 %; a closing move always starts, the spring helps). A variant without it
+     cannot make one of the staircase's moves at all: the weaker, sure cut.
+The summary gives the pass rate over all variants and over each of these two
+subsets; DEFINITIONS (written into summary.json) says what each key means.
+
 Calibration modes:
   a: every variant runs the firmware configured for the nominal valve (its
      calibration, current-loop gains, L and sensor lag): what a low-cost ECU ships.
@@ -40,6 +51,18 @@ from .valve import FIELDS, Valve
 
 POSITION_CONTROLLERS = ("conventional", "proposed", "precision")
 MODES = ("a", "b")
+
+DEFINITIONS = {
+    "pass_rate": "share of all n variants that pass every hold of the staircase",
+    "can_break_away_everywhere": "per variant: kt i_max >= spring + Ts + Tcol sin (opening break-away) at every hold level",
+    "n_cannot_break_away_everywhere": "variants without can_break_away_everywhere (they can still pass)",
+    "pass_rate_can_break_away_everywhere": "pass rate among the variants with can_break_away_everywhere",
+    "can_start_every_move": "per variant: the opening break-away holds at the start of every opening move (0, 10, 30, 50, 5 %)",
+    "n_cannot_start_every_move": "variants without can_start_every_move: some required move cannot start at i_max",
+    "pass_rate_can_start_every_move": "pass rate excluding only the variants without can_start_every_move",
+    "breakaway_shortfall_Nm": "per variant: largest opening break-away torque minus kt i_max over the hold levels (> 0: short)",
+    "start_shortfall_Nm": "per variant: the same over the starts of the opening moves only",
+}
 
 
 def load_tolerances(path: str | Path, nominal: Valve) -> dict[str, tuple[float, float]]:
@@ -120,14 +143,23 @@ def nominal_firmware_options(nominal: Valve) -> dict[str, float]:
     }
 
 
+def opening_move_starts(levels: tuple[float, ...] = STAIRCASE) -> tuple[float, ...]:
+    """The levels the staircase's opening moves start from (0, 10, 30, 50, 5 % for STAIRCASE).
+
+    Closing moves are left out: the spring helps them, so they can always start.
+    """
+    return tuple(a for a, b in zip(levels, levels[1:], strict=False) if b > a)
+
+
 def breakaway_margin_Nm(valve: Valve, levels: tuple[float, ...] = STAIRCASE) -> float:
     """Largest shortfall of the motor torque at the current limit against the opening
-    breakaway torque, spring(x) + Ts + Tcol*sin(phi(x)), over the staircase holds (N m).
+    breakaway torque, spring(x) + Ts + Tcol*sin(phi(x)), over the given levels (N m).
 
-    > 0: at some hold the valve cannot be broken away in the opening direction at i_max, so
-    a stop short of that target (or an overshoot below it) cannot be corrected by any
-    controller. Such variants are physically infeasible for the staircase; they count as
-    failures in the pass rate, and the summary also gives the pass rate among the others.
+    > 0: at some level the valve cannot be broken away from rest in the opening direction at
+    i_max. Over the hold levels (the default) that is not can_break_away_everywhere: a stop
+    short of that level, or below it, cannot be corrected, but a controller that never stops
+    there can still pass. Over opening_move_starts() it is not can_start_every_move: a move the
+    staircase requires cannot start, so the variant cannot pass.
     """
     from ._native import lib
     from .plant import c_model
@@ -190,12 +222,15 @@ def run_variant(
     opts = nominal_firmware_options(nominal)  # R, L and the sensor lag are not identified
     opts.update(options or {})
     margin = breakaway_margin_Nm(variant)
+    start_margin = breakaway_margin_Nm(variant, opening_move_starts())
     out = {
         "index": index,
         "params": params,
         "calibration": ident,
         "breakaway_shortfall_Nm": margin,
-        "feasible": margin <= 0.0,
+        "can_break_away_everywhere": margin <= 0.0,
+        "start_shortfall_Nm": start_margin,
+        "can_start_every_move": start_margin <= 0.0,
         "controllers": {},
     }
     for c in controllers:
@@ -218,7 +253,13 @@ def _pcts(values: list[float]) -> dict[str, float | None]:
     }
 
 
+def _pass_rate(rs: list[dict[str, Any]]) -> float | None:
+    return sum(r["pass"] for r in rs) / len(rs) if rs else None
+
+
 def summarize(results: list[dict[str, Any]], controllers: tuple[str, ...]) -> dict[str, Any]:
+    """Per controller: pass rates (all variants and the two break-away subsets, see
+    DEFINITIONS), error and settling percentiles, hunting rates."""
     summary: dict[str, Any] = {}
     for c in controllers:
         rs = [r["controllers"][c] for r in results]
@@ -229,12 +270,15 @@ def summarize(results: list[dict[str, Any]], controllers: tuple[str, ...]) -> di
         holds = sum(len(r["pp_pct"]) for r in rs)
         hunting_holds = sum(1 for r in rs for pp in r["pp_pct"] if pp > TARGET_PP_PCT)
         hunting_variants = sum(1 for r in rs if any(pp > TARGET_PP_PCT for pp in r["pp_pct"]))
-        feas = [r["controllers"][c] for r in results if r.get("feasible", True)]
+        everywhere = [r["controllers"][c] for r in results if r["can_break_away_everywhere"]]
+        startable = [r["controllers"][c] for r in results if r["can_start_every_move"]]
         summary[c] = {
             "n": n,
-            "pass_rate": sum(r["pass"] for r in rs) / n if n else None,
-            "n_infeasible": n - len(feas),
-            "pass_rate_feasible": sum(r["pass"] for r in feas) / len(feas) if feas else None,
+            "pass_rate": _pass_rate(rs),
+            "n_cannot_break_away_everywhere": n - len(everywhere),
+            "pass_rate_can_break_away_everywhere": _pass_rate(everywhere),
+            "n_cannot_start_every_move": n - len(startable),
+            "pass_rate_can_start_every_move": _pass_rate(startable),
             "worst_abs_error_pct": _pcts(errs),
             "settling_time_s": _pcts(settle),
             "settling_over_limit": _pcts([x for x in ratio if math.isfinite(x)]),
@@ -243,6 +287,20 @@ def summarize(results: list[dict[str, Any]], controllers: tuple[str, ...]) -> di
             "hunting_hold_rate": hunting_holds / holds if holds else None,
         }
     return summary
+
+
+def _rate(x: float | None) -> str:
+    return "-" if x is None else f"{100 * x:.1f} %"
+
+
+def pass_rate_text(s: dict[str, Any]) -> str:
+    """One controller's pass rates, as `egrctl sweep` prints them and the plot shows them."""
+    everywhere = s["n"] - s["n_cannot_break_away_everywhere"]
+    return (
+        f"pass {_rate(s['pass_rate'])} of {s['n']} ({_rate(s['pass_rate_can_break_away_everywhere'])} of the "
+        f"{everywhere} that can break away at i_max at every hold; {_rate(s['pass_rate_can_start_every_move'])} "
+        f"excluding the {s['n_cannot_start_every_move']} that cannot start one of the staircase's opening moves)"
+    )
 
 
 def _iter_pool(jobs: int, tasks: list[tuple[Any, ...]]) -> Iterator[dict[str, Any]]:
@@ -330,6 +388,7 @@ def run_sweep(
         "tolerances": {k: list(v) for k, v in tolerances.items()},
         "controllers": list(controllers),
         "summary": summarize(results, controllers),
+        "definitions": DEFINITIONS,
         "identification_failed": sum(1 for r in results if r["calibration"].startswith("identification failed")),
         "variants": results,
     }
@@ -343,7 +402,7 @@ def plot_sweep(res: dict[str, Any], path: Path) -> Path:
     import matplotlib.pyplot as plt
 
     ctrls = res["controllers"]
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2 + 0.15 * len(ctrls)))
     for c in ctrls:
         rs = [v["controllers"][c] for v in res["variants"]]
         err = [max(r["abs_error_pct"]) for r in rs]
@@ -364,7 +423,9 @@ def plot_sweep(res: dict[str, Any], path: Path) -> Path:
     fig.suptitle(
         f"tolerance sweep: {res['n']} variants, seed {res['seed']}, calibration mode {res['calibration_mode']}"
     )
-    fig.tight_layout()
+    rates = "\n".join(f"{c}: {pass_rate_text(res['summary'][c])}" for c in ctrls)
+    fig.text(0.01, 0.01, rates, fontsize=8, va="bottom", family="monospace")
+    fig.tight_layout(rect=(0, (0.1 + 0.15 * len(ctrls)) / fig.get_figheight(), 1, 1))
     from .plots import save_figure
 
     return save_figure(fig, path)

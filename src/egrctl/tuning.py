@@ -5,6 +5,7 @@ then apply user overrides such as ``proposed.kp_A_per_pct=4``.
 
 from __future__ import annotations
 
+import difflib
 import math
 from typing import Any
 
@@ -66,10 +67,13 @@ def set_override(cfg: Any, dotted: str, value: float, controller: str | None = N
     t = CONFIG_FIELDS.get(dotted)
     if t is None:
         block = dotted.split(".")[0]
-        near = [k for k in CONFIG_FIELDS if k.startswith(block + ".")] or [
-            k for k in CONFIG_FIELDS if dotted.split(".")[-1] in k
-        ]
-        hint = f" (options of {block}: {', '.join(near[:12])}{', ...' if len(near) > 12 else ''})" if near else ""
+        block = {c: b for b, c in BLOCK_CONTROLLER.items()}.get(block, block)  # a controller's name: its block
+        near = [k for k in CONFIG_FIELDS if k.startswith(block + ".")]
+        if near:
+            hint = f" (options of {block}: {', '.join(near[:12])}{', ...' if len(near) > 12 else ''})"
+        else:
+            close = difflib.get_close_matches(dotted, list(CONFIG_FIELDS), n=4, cutoff=0.6)
+            hint = f" (did you mean {', '.join(close)}?)" if close else ""
         raise EgrctlError(f"unknown controller option '{dotted}'{hint}")
     owner = BLOCK_CONTROLLER.get(dotted.split(".")[0])
     if controller is not None and owner is not None and owner != controller:

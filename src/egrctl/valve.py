@@ -177,6 +177,8 @@ def parse_valve(doc: dict[str, Any], source: str) -> Valve:
 
 def load_valve(path: str | Path) -> Valve:
     """Read and validate a TOML valve file."""
+    if Path(path).suffix.lower() != ".toml":
+        raise EgrctlError(f"{path}: a valve file is TOML and ends in .toml")
     return parse_valve(read_toml(path, "valve file"), str(path))
 
 
