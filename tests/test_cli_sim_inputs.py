@@ -272,3 +272,19 @@ def test_json_without_calibration_records_null(tmp_path):
     info = json.loads(j.read_text())["run"]
     assert info["calibration_file"] is None and info["setpoint_pct"] == 40.0 and info["steps"] is None
     assert info["valve_file"] == str((ROOT / "valves" / "default.toml").resolve()) and info["seed"] == 0
+
+
+@pytest.mark.parametrize(
+    "cmd,seed,msg",
+    [
+        (["simulate", "--setpoint", "10"], "-1", "must be in [0, 4294967295], got -1"),
+        (["ramp"], "x", "not a whole number: 'x'"),
+        (["sweep", "--n", "2"], "4294967296", "must be in [0, 4294967295]"),
+        (["identify"], "-5", "must be in [0, 4294967295]"),
+    ],
+)
+def test_seed_out_of_range_is_refused(tmp_path, cmd, seed, msg):
+    r = run(*cmd, "--seed", seed, cwd=tmp_path)
+    assert r.returncode == 2
+    assert msg in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert list(tmp_path.iterdir()) == []

@@ -37,6 +37,20 @@ def finite_float(text: str) -> float:
     return v
 
 
+SEED_MAX = 2**32 - 1
+
+
+def seed_int(text: str) -> int:
+    """A noise / draw seed: a whole number in [0, 2^32 - 1] (the C plant would wrap others)."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if not 0 <= v <= SEED_MAX:
+        raise argparse.ArgumentTypeError(f"must be in [0, {SEED_MAX}], got {v}")
+    return v
+
+
 def write_json(path: str | Path, obj: Any) -> None:
     path = Path(path)
     try:
@@ -153,7 +167,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="ramp rate in A/s (10): 0.5..200 opens, -200..-0.5 closes; faster is no longer quasi-static "
         "(the breakaway reads > 1 %% high), slower only takes longer",
     )
-    ramp.add_argument("--seed", type=int, default=0, help="current-sensor noise seed (0)")
+    ramp.add_argument("--seed", type=seed_int, default=0, help="current-sensor noise seed (0)")
     ramp.add_argument("--out", default="out/ramp", help="output folder (out/ramp)")
     ramp.set_defaults(func=cmd_ramp)
 

@@ -91,6 +91,8 @@ def cmd_identify(args: argparse.Namespace) -> int:
 
 
 def register(sub: Any) -> None:
+    from .cli import seed_int
+
     p = sub.add_parser(
         "identify", help="identify friction and spring: SIL bench run (--valve) or a recorded log (--log)"
     )
@@ -121,5 +123,5 @@ def register(sub: Any) -> None:
     p.add_argument("--calibration-out", default=None, help="calibration TOML (default <json stem>_calibration.toml)")
     p.add_argument("--plots", default=None, help="folder for the Figs. 2-4 plots (default <json stem>_plots)")
     p.add_argument("--no-plots", action="store_true", help="skip the plots (not with --plots)")
-    p.add_argument("--seed", type=int, default=None, help="sensor-noise seed of the SIL run (--valve only; 0)")
+    p.add_argument("--seed", type=seed_int, default=None, help="sensor-noise seed of the SIL run (--valve only; 0)")
     p.set_defaults(func=cmd_identify)

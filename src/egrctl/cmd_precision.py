@@ -144,7 +144,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def register(sub: Any) -> None:
-    from .cli import _valve_arg, finite_float
+    from .cli import _valve_arg, finite_float, seed_int
 
     b = sub.add_parser("bound", help="time-optimal lower bound on a move-and-stop", description=BOUND_HELP)
     _valve_arg(b)
@@ -174,7 +174,7 @@ def register(sub: Any) -> None:
         help="comma-separated (conventional,proposed,precision)",
     )
     w.add_argument("--n", type=_positive_int, required=True, help="number of variants")
-    w.add_argument("--seed", type=int, default=0, help="seed of the variant draw and the sensor noise (0)")
+    w.add_argument("--seed", type=seed_int, default=0, help="seed of the variant draw and the sensor noise (0)")
     w.add_argument("--out", required=True, help="output folder (summary.json, variants.json, distributions.png)")
     w.add_argument("--jobs", type=_positive_int, default=None, help="worker processes (default: CPU count)")
     w.add_argument(

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from .cli import finite_float, write_json
+from .cli import finite_float, seed_int, write_json
 from .errors import EgrctlError
 from .plant import breakaway, current_ramp, derived
 from .valve import Valve, load_valve
@@ -437,7 +437,7 @@ def _common(p: argparse.ArgumentParser) -> None:
     from .cli import _valve_arg
 
     _valve_arg(p)
-    p.add_argument("--seed", type=int, default=0, help="current-noise seed (0)")
+    p.add_argument("--seed", type=seed_int, default=0, help="current-noise seed (0)")
 
 
 def register(sub: Any) -> None:

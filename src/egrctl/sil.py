@@ -13,7 +13,7 @@ from ._native import ffi, lib
 from .calibration import Calibration
 from .errors import EgrctlError
 from .metrics import Segment, paper_band_pct, segments_from_setpoint, step_metrics
-from .plant import PERIOD_S, _check_position, c_model, c_state, new_record
+from .plant import PERIOD_S, _check_position, c_model, c_state, channel_arrays, new_record
 from .tuning import firmware_config, new_controller
 from .valve import Valve
 
@@ -161,10 +161,9 @@ def simulate(
     rec = new_record(n_rec)
     arrays = rec.arrays
     arrays["setpoint_pct"] = sp[::record_every]
-    fw: dict[str, np.ndarray] = {k: np.zeros(n_rec) for k in FW_FLOAT}
-    fw["flags"] = np.zeros(n_rec, dtype=np.uint32)
-    fw["mode"] = np.zeros(n_rec, dtype=np.uint8)
-    fw["in_band"] = np.zeros(n_rec, dtype=np.uint8)
+    fw = channel_arrays(
+        n_rec, {**dict.fromkeys(FW_FLOAT, np.float64), "flags": np.uint32, "mode": np.uint8, "in_band": np.uint8}
+    )
     frec = ffi.new("egr_sil_record_t *")
     ctypes = {np.dtype(np.uint32): "uint32_t *", np.dtype(np.uint8): "uint8_t *", np.dtype(float): "double *"}
     for k, a in fw.items():
