@@ -386,7 +386,7 @@ static void slip_substep(const egr_plant_model_t *m, egr_plant_state_t *s, doubl
  * period midpoint. Returns 0, changing nothing, when the period is not such. */
 static int slide_period(const egr_plant_model_t *m, egr_plant_state_t *s, double v, double tl)
 {
-    const double w0 = s->w, th0 = s->theta, dir = w0 > 0.0 ? 1.0 : -1.0;
+    const double w0 = s->w, th0 = s->theta, dir = copysign(1.0, w0); /* w0 != 0 past the next line */
     if (w0 * dir < m->ws_fast) return 0;
     const double tcol = m->p.spring_coulomb_Nm, dth = 0.5 * w0 * m->period_s;
     double tn = dir * (m->p.Tc_Nm + tcol * (s->s_phi + s->c_phi * dth * m->inv_n)) +
@@ -442,13 +442,11 @@ static void lugre_substep(const egr_plant_model_t *m, egr_plant_state_t *s, doub
 
 void egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s, double duty, double TL_Nm)
 {
-    if (duty > 1.0) duty = 1.0;
-    if (duty < -1.0) duty = -1.0;
-    if (duty != duty) duty = 0.0;
+    if (!(duty >= -1.0 && duty <= 1.0)) duty = duty > 1.0 ? 1.0 : (duty < -1.0 ? -1.0 : 0.0); /* NaN: 0 */
     const double v = duty * m->p.vbat_V;
     s->tl_Nm = TL_Nm;
     const int karnopp = m->p.friction_model != EGR_FRICTION_LUGRE;
-    if (m->fast_paths && karnopp && s->stuck) {
+    if (s->stuck && m->fast_paths && karnopp) {
         /* Stuck for the whole period if the applied torque is inside the
          * capacity at both ends: i(t) is monotonic over the period, so this
          * is exactly the sub-step-by-sub-step check, at a fraction of the cost. */
