@@ -288,3 +288,11 @@ def test_seed_out_of_range_is_refused(tmp_path, cmd, seed, msg):
     assert r.returncode == 2
     assert msg in r.stderr and len(r.stderr.strip().splitlines()) == 1
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("ctl,extra", [("off", ["--setpoint", "10"]), ("current", ["--current", "5"])])
+def test_calibration_without_position_control_is_refused(tmp_path, ctl, extra):
+    r = run("simulate", "--controller", ctl, *extra, "--calibration", "cal.toml", cwd=tmp_path)
+    assert r.returncode == 2
+    assert f"--calibration has no use with --controller {ctl}" in r.stderr
+    assert list(tmp_path.iterdir()) == []

@@ -154,6 +154,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     _check_outputs(args)
     if args.steps and args.setpoint is not None:
         raise EgrctlError("give either --setpoint or --steps, not both")
+    if args.calibration is not None and args.controller in ("off", "current"):
+        raise EgrctlError(f"--calibration has no use with --controller {args.controller} (no position control)")
     current = None
     if args.controller == "current":
         if args.current is None:
