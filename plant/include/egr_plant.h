@@ -84,6 +84,8 @@ typedef struct {
     double cap;             /* static friction capacity at theta (N m) */
     double dspring;         /* d spring_el / d theta */
     double tl_Nm;           /* load torque of the last period */
+    double hold_tl_Nm;      /* load torque the holding band is for (NaN: band to be computed) */
+    double hold_i_lo, hold_i_hi; /* stuck: the valve holds while the current stays in this band */
     double lugre_friction_Nm; /* LuGre only: bristle + viscous torque of the last sub-step */
     double z;               /* LuGre bristle deflection */
     double pos_true_pct;    /* true position at theta */

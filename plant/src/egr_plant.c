@@ -297,6 +297,7 @@ void egr_plant_state_init(const egr_plant_model_t *m, egr_plant_state_t *s,
     memset(s, 0, sizeof *s);
     s->theta = egr_plant_theta_from_pct(m, position_pct);
     s->stuck = 1;
+    s->hold_tl_Nm = NAN;
     s->dir = 1;
     kin_exact(m, s);
     s->pos_true_pct = egr_plant_position_pct(m, s->theta);
@@ -330,6 +331,7 @@ static int clamp_stops(const egr_plant_model_t *m, egr_plant_state_t *s)
     else return 0;
     s->w = 0.0;
     s->stuck = 1;
+    s->hold_tl_Nm = NAN;
     kin_exact(m, s);
     return 1;
 }
@@ -369,8 +371,12 @@ static void slip_substep(const egr_plant_model_t *m, egr_plant_state_t *s, doubl
         kin_move(m, s, thc - th0);
         if (clamp_stops(m, s)) return;
         double ta = m->p.kt_Nm_per_A * s->i - s->spring_el - tl;
-        if (fabs(ta) <= s->cap) s->stuck = 1;
-        else s->dir = ta > 0 ? 1 : -1;
+        if (fabs(ta) <= s->cap) {
+            s->stuck = 1;
+            s->hold_tl_Nm = NAN;
+        } else {
+            s->dir = ta > 0 ? 1 : -1;
+        }
         return;
     }
     s->w = x1[1];
@@ -449,13 +455,17 @@ void egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s, double dut
     if (s->stuck && m->fast_paths && karnopp) {
         /* Stuck for the whole period if the applied torque is inside the
          * capacity at both ends: i(t) is monotonic over the period, so this
-         * is exactly the sub-step-by-sub-step check, at a fraction of the cost. */
-        double i1 = m->ai_period * s->i + m->bi_period * v;
-        double k = m->p.kt_Nm_per_A, base = s->spring_el + TL_Nm;
-        double ta0 = k * s->i - base, ta1 = k * i1 - base;
-        int at_lo = s->theta <= 0.0, at_hi = s->theta >= m->theta_max;
-        double hi = at_hi ? INFINITY : s->cap, lo = at_lo ? -INFINITY : -s->cap;
-        if (ta0 <= hi && ta0 >= lo && ta1 <= hi && ta1 >= lo) {
+         * is exactly the sub-step-by-sub-step check, at a fraction of the cost.
+         * The capacity as a current band: theta, so spring and capacity, are
+         * fixed while stuck; it changes only with the load torque. */
+        if (!(s->hold_tl_Nm == TL_Nm)) {
+            const double base = s->spring_el + TL_Nm, k = m->p.kt_Nm_per_A;
+            s->hold_i_hi = s->theta >= m->theta_max ? INFINITY : (base + s->cap) / k;
+            s->hold_i_lo = s->theta <= 0.0 ? -INFINITY : (base - s->cap) / k;
+            s->hold_tl_Nm = TL_Nm;
+        }
+        const double i0 = s->i, i1 = m->ai_period * i0 + m->bi_period * v;
+        if (i0 <= s->hold_i_hi && i0 >= s->hold_i_lo && i1 <= s->hold_i_hi && i1 >= s->hold_i_lo) {
             s->i = i1;
             s->t += m->period_s;
             s->pos_filt_pct = s->pos_true_pct + m->pos_beta * (s->pos_filt_pct - s->pos_true_pct);
@@ -487,7 +497,7 @@ void egr_plant_sense(const egr_plant_model_t *m, egr_plant_state_t *s, egr_plant
 {
     const egr_plant_params_t *p = &m->p;
     double x = p->pos_adc_at_0pct + m->adc_per_pct * s->pos_filt_pct;
-    double counts = x <= 0.0 ? 0.0 : (double)(int64_t)(x + 0.5); /* round half up, x >= 0 */
+    double counts = x <= 0.0 ? 0.0 : floor(x + 0.5); /* round half up */
     if (counts > m->adc_max) counts = m->adc_max;
     out->pos_adc = (uint16_t)counts;
     out->position_meas_pct = (counts - p->pos_adc_at_0pct) * m->pct_per_adc;

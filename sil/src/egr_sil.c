@@ -22,27 +22,32 @@ __attribute__((flatten)) int egr_sil_run(const egr_plant_model_t *m, egr_plant_s
     egrfw_inputs_t fin;
     egrfw_outputs_t fout;
     double last_sp = -1.0;
-    const size_t every = in->record_every ? in->record_every : 1;
-    size_t next_rec = (prec && frec) ? 0 : in->n, j = 0; /* in->n: never record */
-    for (size_t k = 0; k < in->n; k++) {
+    /* the inputs in locals: the loop's stores to the plant and firmware state
+     * could alias *in, so the compiler would reload them every period */
+    const size_t n = in->n, every = in->record_every ? in->record_every : 1;
+    const double *const sp = in->setpoint_pct, *const iref = in->current_ref_A, *const load = in->load_Nm;
+    const size_t fault_from = in->adc_fault_from;
+    const uint16_t fault_value = in->adc_fault_value;
+    fin.speed_valid = in->speed_valid;
+    size_t next_rec = (prec && frec) ? 0 : n, j = 0; /* n: never record */
+    for (size_t k = 0; k < n; k++) {
         egr_plant_sense(m, s, &sens);
-        fin.pos_adc = (k >= in->adc_fault_from) ? in->adc_fault_value : sens.pos_adc;
+        fin.pos_adc = (k >= fault_from) ? fault_value : sens.pos_adc;
         fin.current_A = (float)sens.current_meas_A;
         fin.vbat_V = (float)sens.vbat_V;
         fin.speed_radps = (float)sens.speed_meas_radps;
-        fin.speed_valid = in->speed_valid;
-        if (in->setpoint_pct && in->setpoint_pct[k] != last_sp) {
-            last_sp = in->setpoint_pct[k];
+        if (sp && sp[k] != last_sp) {
+            last_sp = sp[k];
             egrfw_ctrl_set_setpoint(c, (float)last_sp);
         }
-        if (in->current_ref_A) egrfw_ctrl_set_current_ref(c, (float)in->current_ref_A[k]);
+        if (iref) egrfw_ctrl_set_current_ref(c, (float)iref[k]);
         egrfw_ctrl_step(c, &fin, &fout);
         if (k == next_rec) {
             next_rec += every;
             record_fw(c, &fout, frec, j);
             egr_plant_record(m, s, &sens, prec, j++);
         }
-        egr_plant_step(m, s, fout.enable ? (double)fout.duty : 0.0, in->load_Nm ? in->load_Nm[k] : 0.0);
+        egr_plant_step(m, s, fout.enable ? (double)fout.duty : 0.0, load ? load[k] : 0.0);
     }
     return 0;
 }
