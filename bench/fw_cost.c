@@ -40,7 +40,7 @@ int main(int argc, char **argv)
     for (size_t k = 0; k < n; k++) sp[k] = 80.0;
     egr_sil_input_t in = {n, sp, NULL, NULL, 1, (uint32_t)n, 0, 1};
     egr_sil_run(&m, &s, &c, &in, NULL, NULL);
-    printf("ticks %u position-task runs %u final position %.2f %%\n", (unsigned)c.tick, (unsigned)c.pos_task_count,
+    printf("ticks %u position-task runs %u final position %.17g %%\n", (unsigned)c.tick, (unsigned)c.pos_task_count,
            egr_plant_position_pct(&m, s.theta));
     free(sp);
     return 0;

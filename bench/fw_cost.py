@@ -20,7 +20,12 @@ STEP_FUNCTION = {"conventional": "egrfw_cascade_step", "proposed": "egrfw_propos
 
 
 def build(out: Path) -> Path:
-    srcs = [ROOT / "bench/fw_cost.c", ROOT / "sil/src/egr_sil.c", ROOT / "plant/src/egr_plant.c"]
+    srcs = [
+        ROOT / "bench/fw_cost.c",
+        ROOT / "sil/src/egr_sil.c",
+        ROOT / "plant/src/egr_plant.c",
+        ROOT / "plant/src/egr_plant_run.c",
+    ]
     srcs += sorted((ROOT / "firmware/src").glob("*.c"))
     exe = out / "fw_cost"
     inc = [f"-I{ROOT / d}" for d in ("plant/include", "sil/include", "firmware/include", "firmware/src")]

@@ -232,3 +232,18 @@ def test_lugre_option_holds_and_breaks_away(valve):
     res = egrctl.breakaway(ramp, lug)
     assert res["static_friction_A"] == pytest.approx(cap, rel=0.05)
     assert res["breakaway_time_s"] > 0.5
+
+
+@pytest.mark.parametrize("friction_model", ["karnopp", "lugre"])
+def test_friction_record_at_an_end_stop_is_the_static_reaction(valve, friction_model):
+    """Against a stop the stop takes the motor torque: the recorded friction is not a stale sliding value."""
+    v = valve.with_params(current_noise_A=0.0)
+    v.friction_model = friction_model
+    out = egrctl.simulate_open_loop(v, np.full(int(0.5 / PERIOD_S), 1.0), position_pct=50.0)
+    at_stop = out["position_pct"] >= 100.0 - 1e-9
+    assert np.count_nonzero(at_stop) > 1000
+    fr = out["friction_Nm"][at_stop][1:]
+    cap = v.params["Ts_Nm"] + v.params["spring_coulomb_Nm"]
+    assert np.all(np.abs(fr) <= cap + 1e-12)
+    if friction_model == "lugre":
+        assert np.all(fr == 0.0)

@@ -47,9 +47,11 @@ ELF_PLAIN="${OUT}/egrfw_target_plain.elf"
 
 # The product image: the same sources, -Os with link-time optimisation (the
 # 20 kHz tick inlines across blocks; about 600 B smaller than -Os alone).
+# The start-up code stays out of LTO: Reset_Handler runs before the FPU is
+# enabled, so main must not be inlined into it.
 mkdir -p "${OUT}/lto"
-LTO_OBJS=()
-for src in "${FW}"/src/*.c "${HERE}/main_target.c" "${HERE}/startup_cm4.c"; do
+LTO_OBJS=("${OUT}/startup_cm4.o")
+for src in "${FW}"/src/*.c "${HERE}/main_target.c"; do
     obj="${OUT}/lto/$(basename "${src%.c}").o"
     "${CC}" "${CFLAGS[@]}" -flto -c "${src}" -o "${obj}"
     LTO_OBJS+=("${obj}")
@@ -115,6 +117,14 @@ globals="$("${NM}" "${LIB_OBJS[@]}" | awk 'NF==3 && $2 ~ /^[BbDdCGgSs]$/ {print}
 if [ -n "${globals}" ]; then
     echo "${globals}"
     fail "mutable global/static data in the library"
+fi
+
+# Reset_Handler enables the FPU: no floating-point instruction may run before
+# that, e.g. from code inlined or register saves placed into it.
+reset_fp="$("${CC%gcc}objdump" -d "${ELF}" | awk '/<Reset_Handler>:/,/^$/' | awk -F'\t' 'NF >= 3 && $3 ~ /^v/ {print}')"
+if [ -n "${reset_fp}" ]; then
+    echo "${reset_fp}"
+    fail "floating-point instructions in Reset_Handler (before the FPU is enabled)"
 fi
 
 if [ "${flash}" -gt "${FLASH_BUDGET}" ]; then

@@ -438,6 +438,7 @@ static void lugre_substep(const egr_plant_model_t *m, egr_plant_state_t *s, doub
     kin_move(m, s, x1[2] - th0);
     if (clamp_stops(m, s)) {
         s->z = 0.0;
+        s->lugre_friction_Nm = 0.0; /* the stop takes the torque */
         return;
     }
     int was = s->stuck;
@@ -539,16 +540,4 @@ void egr_plant_record(const egr_plant_model_t *m, const egr_plant_state_t *s,
     sample_torques(m, s, &rec->friction_Nm[k], &rec->spring_Nm[k]);
     rec->current_meas_A[k] = sens->current_meas_A;
     rec->speed_meas_rpm[k] = sens->speed_meas_radps * (1.0 / RPM_TO_RADPS);
-}
-
-int egr_plant_run_open_loop(const egr_plant_model_t *m, egr_plant_state_t *s, size_t n,
-                            const double *duty, const double *TL_Nm, const egr_plant_record_t *rec)
-{
-    egr_plant_sensors_t sens;
-    for (size_t k = 0; k < n; k++) {
-        egr_plant_sense(m, s, &sens);
-        if (rec) egr_plant_record(m, s, &sens, rec, k);
-        egr_plant_step(m, s, duty[k], TL_Nm ? TL_Nm[k] : 0.0);
-    }
-    return EGR_PLANT_OK;
 }

@@ -123,7 +123,10 @@ def simulate_open_loop(
 
     Returns arrays t, current_A, theta_rad, speed_rpm, position_pct,
     position_meas_pct, stuck, friction_Nm, spring_Nm, current_meas_A,
-    speed_meas_rpm; sample k is the state at the start of period k.
+    speed_meas_rpm; sample k is the state at the start of period k. friction_Nm is
+    the gear friction at that instant: the static reaction to the applied torque
+    (within +-capacity) while stuck, the sliding friction otherwise; spring_Nm
+    includes the spring's direction-dependent Coulomb part while sliding.
     """
     d = _as_array("duty", duty, None)
     if np.any(np.abs(d) > 1.0):
