@@ -60,6 +60,7 @@ typedef struct {
     double r_m, x0_m, k_N_per_m, thL0, theta_max, lift_m;
     double spring_gain;     /* r k / n */
     double cos_thL0, pct_per_m;
+    double pct_at_c0, pct_per_c; /* position % = pct_at_c0 - pct_per_c cos(crank angle) */
     double ws_radps, ws_cut;/* Stribeck scale and |w| beyond which exp() < 1e-16 */
     double inv_ws, inv_n;   /* 1/ws, 1/gear_ratio */
     double Ad[3][3], Bd[3][2]; /* exact ZOH of [i, w, theta] with inputs [v, T] */
@@ -94,6 +95,11 @@ typedef struct {
     uint64_t rng[2];
     int32_t slips;          /* stick-to-slip transitions so far */
     uint32_t kin_periods;   /* periods that moved sin/cos incrementally (renormalisation clock) */
+    /* Whole-period slide: spring and sin/cos at the previous period's start,
+     * valid while anchor_tag == kin_periods; a slide takes its torques from
+     * them by Taylor, so it does not wait for the exact sin/cos of its start. */
+    uint32_t anchor_tag;
+    double a_theta, a_el, a_dsp, a_d2, a_s, a_c;
 } egr_plant_state_t;
 
 /* One sample of what the sensors show to the controller. */

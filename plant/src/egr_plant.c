@@ -244,6 +244,8 @@ int egr_plant_model_init(egr_plant_model_t *m, const egr_plant_params_t *p,
     m->spring_gain = m->r_m * m->k_N_per_m / p->gear_ratio;
     m->cos_thL0 = cos(m->thL0);
     m->pct_per_m = 100.0 / m->lift_m;
+    m->pct_per_c = m->pct_per_m * m->r_m;
+    m->pct_at_c0 = m->pct_per_c * m->cos_thL0;
     m->ws_radps = p->ws_rpm * RPM_TO_RADPS;
     m->ws_cut = 6.1 * m->ws_radps;
     m->inv_ws = 1.0 / m->ws_radps;
@@ -395,11 +397,30 @@ static int slide_period(const egr_plant_model_t *m, egr_plant_state_t *s, double
     const double w0 = s->w, th0 = s->theta, dir = copysign(1.0, w0); /* w0 != 0 past the next line */
     if (w0 * dir < m->ws_fast) return 0;
     const double tcol = m->p.spring_coulomb_Nm, dth = 0.5 * w0 * m->period_s;
-    double tn = dir * (m->p.Tc_Nm + tcol * (s->s_phi + s->c_phi * dth * m->inv_n)) +
-                s->spring_el + s->dspring * dth + tl;
+    double tn;
+    if (s->anchor_tag == s->kin_periods) {
+        /* 1.5 periods of travel from the anchor: the Taylor remainders are
+         * ~1e-10 of the spring torque and ~1e-8 N m of its Coulomb part */
+        const double dd = th0 + dth - s->a_theta;
+        tn = dir * (m->p.Tc_Nm + tcol * (s->a_s + s->a_c * dd * m->inv_n)) +
+             s->a_el + dd * (s->a_dsp + 0.5 * dd * s->a_d2) + tl;
+    } else {
+        tn = dir * (m->p.Tc_Nm + tcol * (s->s_phi + s->c_phi * dth * m->inv_n)) + s->spring_el +
+             s->dspring * dth + tl;
+    }
     double x1[3];
     lin_period(m, s->i, w0, th0, v, tn, x1);
     if (x1[1] * dir < m->ws_fast || x1[2] < 0.0 || x1[2] > m->theta_max) return 0;
+    {
+        const double xx = m->r_m * (m->cos_thL0 - s->c_phi) + m->x0_m;
+        s->a_theta = th0;
+        s->a_el = s->spring_el;
+        s->a_dsp = s->dspring;
+        s->a_d2 = m->spring_gain * m->inv_n * m->inv_n * s->s_phi * (3.0 * m->r_m * s->c_phi - xx);
+        s->a_s = s->s_phi;
+        s->a_c = s->c_phi;
+        s->anchor_tag = s->kin_periods + 1u;
+    }
     s->i = x1[0];
     s->w = x1[1];
     s->theta = x1[2];
@@ -489,7 +510,7 @@ void egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s, double dut
         s->c_phi *= n;
     }
     s->t += m->period_s;
-    s->pos_true_pct = m->pct_per_m * (m->r_m * (m->cos_thL0 - s->c_phi));
+    s->pos_true_pct = m->pct_at_c0 - m->pct_per_c * s->c_phi;
     s->pos_filt_pct = s->pos_true_pct + m->pos_beta * (s->pos_filt_pct - s->pos_true_pct);
     s->speed_filt = s->w + m->speed_beta * (s->speed_filt - s->w);
 }
