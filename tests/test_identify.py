@@ -457,34 +457,22 @@ def test_truncated_mf4_is_one_line(tmp_path: Path) -> None:
 VALVE = str(ROOT / "valves" / "default.toml")
 
 
+def _valve_run(json_path: str, *extra: str) -> subprocess.CompletedProcess:
+    return _cli("identify", "--valve", VALVE, "--json", json_path, *extra)
+
+
 def test_failed_valve_run_leaves_nothing(tmp_path: Path) -> None:
     # the calibration destination is a folder: refused before the bench run, no bench log left
     (tmp_path / "x_calibration.toml").mkdir()
     _one_error(_cli("identify", "--valve", VALVE, "--json", str(tmp_path / "x.json")), "x_calibration.toml")
     assert _tree(tmp_path) == ["x_calibration.toml"]
     # a bad --log-out suffix: refused before any folder is made
-    r = _cli(
-        "identify",
-        "--valve",
-        VALVE,
-        "--json",
-        str(tmp_path / "r" / "id.json"),
-        "--log-out",
-        str(tmp_path / "r" / "b.txt"),
-    )
+    r = _valve_run(str(tmp_path / "r" / "id.json"), "--log-out", str(tmp_path / "r" / "b.txt"))
     _one_error(r, "unknown log format '.txt'")
     assert not (tmp_path / "r").exists()
     # the plots folder can not be created: fails before the bench run, nothing left
     (tmp_path / "file").write_text("")
-    r = _cli(
-        "identify",
-        "--valve",
-        VALVE,
-        "--json",
-        str(tmp_path / "p" / "id.json"),
-        "--plots",
-        str(tmp_path / "file" / "plots"),
-    )
+    r = _valve_run(str(tmp_path / "p" / "id.json"), "--plots", str(tmp_path / "file" / "plots"))
     _one_error(r, "cannot create folder")
     assert _tree(tmp_path) == ["file", "x_calibration.toml"]
 

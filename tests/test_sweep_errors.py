@@ -10,6 +10,11 @@ def run(*args, cwd=None):
     return subprocess.run([sys.executable, "-m", "egrctl.cli", *args], capture_output=True, text=True, cwd=cwd)
 
 
+def sweep(out, *extra):
+    """A two-variant sweep of the shipped tolerances into out."""
+    return run("sweep", "--tolerances", "valves/tolerances.toml", "--n", "2", "--out", str(out), *extra)
+
+
 def one_line_error(r, words):
     assert r.returncode == 2, r.stdout + r.stderr
     lines = r.stderr.strip().splitlines()
@@ -17,17 +22,7 @@ def one_line_error(r, words):
 
 
 def test_bad_scheduler_address(tmp_path):
-    r = run(
-        "sweep",
-        "--tolerances",
-        "valves/tolerances.toml",
-        "--n",
-        "2",
-        "--out",
-        str(tmp_path / "o"),
-        "--scheduler",
-        "garbage",
-    )
+    r = sweep(tmp_path / "o", "--scheduler", "garbage")
     one_line_error(r, "--scheduler")
     assert not (tmp_path / "o").exists()
 
@@ -35,18 +30,7 @@ def test_bad_scheduler_address(tmp_path):
 def test_unwritable_output_fails_before_the_run_and_leaves_nothing(tmp_path):
     out = tmp_path / "o"
     (out / "variants.json").mkdir(parents=True)
-    r = run(
-        "sweep",
-        "--tolerances",
-        "valves/tolerances.toml",
-        "--n",
-        "2",
-        "--out",
-        str(out),
-        "--quiet",
-        "--controllers",
-        "proposed",
-    )
+    r = sweep(out, "--quiet", "--controllers", "proposed")
     one_line_error(r, "is a folder")
     assert sorted(p.name for p in out.iterdir()) == ["variants.json"]
 
