@@ -130,6 +130,11 @@ def best_rates(runs: dict[str, tuple[Callable[[], object], float]], rounds: int)
     return {name: sim_s / best[name] for name, (_, sim_s) in runs.items()}
 
 
+def print_targets(rates: dict[str, float], target: float) -> None:
+    for name, r in rates.items():
+        print(f"target >= {target:,.0f} x real time, {name}: {'met' if r >= target else 'NOT met'} ({r:,.0f} x)")
+
+
 def main() -> None:
     valve = default_valve()
     c_seconds, py_seconds = 20.0, 0.5
@@ -149,8 +154,7 @@ def main() -> None:
         f"pure-Python step, stick-slip pulses: {py_rate:,.2f} x real time (max |theta_C - theta_py| = {agree:.1e} rad)"
     )
     print(f"ratio C / Python (stick-slip pulses): {rates['stick-slip pulses'] / py_rate:,.0f}")
-    for name, r in rates.items():
-        print(f"target >= 3,000 x real time, {name}: {'met' if r >= 3000 else 'NOT met'} ({r:,.0f} x)")
+    print_targets(rates, 3000)
 
 
 if __name__ == "__main__":

@@ -18,7 +18,7 @@ from egrctl.plant import PERIOD_S
 from egrctl.sil import simulate
 from egrctl.valve import default_valve
 
-from bench_plant import PyPlant
+from bench_plant import PyPlant, print_targets
 
 SIM_S = 5.0
 PY_SIM_S = 0.2
@@ -96,8 +96,7 @@ def main() -> None:
         f"(position after {PY_SIM_S:g} s: {resp.outputs[-1]:.2f} %)"
     )
     print(f"ratio SIL C / python-control (proposed): {rates['proposed'] / py:,.0f}")
-    for ctl, r in rates.items():
-        print(f"target >= 2,000 x real time, {ctl}: {'met' if r >= 2000 else 'NOT met'} ({r:,.0f} x)")
+    print_targets(rates, 2000)
 
 
 if __name__ == "__main__":

@@ -2,15 +2,11 @@
 
 import csv
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-
-def run(*args):
-    return subprocess.run([sys.executable, "-m", "egrctl.cli", *args], capture_output=True, text=True)
+from cli_runner import egrctl as run
 
 
 def test_simulate_writes_json_plot_csv_and_mdf(tmp_path):
@@ -94,7 +90,7 @@ BAD = [
 
 @pytest.mark.parametrize("args,words", BAD, ids=[" ".join(a) for a, _ in BAD])
 def test_bad_input_one_line(tmp_path, args, words):
-    r = subprocess.run([sys.executable, "-m", "egrctl.cli", *args], capture_output=True, text=True, cwd=tmp_path)
+    r = run(*args, cwd=tmp_path)
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1, r.stderr

@@ -1,13 +1,12 @@
 """`egrctl simulate` inputs: setpoint steps, durations, current limits, output paths, reproducible JSON."""
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from cli_runner import egrctl as run
 from egrctl.calibration import from_valve
 from egrctl.errors import EgrctlError
 from egrctl.outputs import OutputFiles
@@ -15,10 +14,6 @@ from egrctl.sil import simulate
 from egrctl.valve import default_valve
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def run(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "egrctl.cli", *args], capture_output=True, text=True, cwd=cwd)
 
 
 def one_error(r, *words):

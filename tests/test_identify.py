@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import json
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from cli_runner import egrctl as _cli
 from egrctl.calibration import load_calibration
 from egrctl.errors import EgrctlError
 from egrctl.identify import analyse, run_bench, true_values
@@ -206,10 +206,6 @@ def test_fig3_speed_axis_labels_do_not_overlap() -> None:
 
 
 # ---------------------------------------------------------------- CLI
-
-
-def _cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "egrctl.cli", *args], capture_output=True, text=True, cwd=ROOT)
 
 
 def test_cli_identify_valve_and_log(tmp_path: Path) -> None:

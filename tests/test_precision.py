@@ -2,12 +2,11 @@
 
 import json
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
+from cli_runner import egrctl as run_cli
 from egrctl import EgrctlError
 from egrctl.bound import move_bound
 from egrctl.metrics import (
@@ -21,10 +20,6 @@ from egrctl.tuning import CONTROLLERS, firmware_config, new_controller
 from egrctl.valve import default_valve, load_valve
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def run_cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "egrctl.cli", *args], capture_output=True, text=True)
 
 
 @pytest.fixture(scope="module")

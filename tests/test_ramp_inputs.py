@@ -5,12 +5,12 @@ from __future__ import annotations
 import json
 import math
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from cli_runner import egrctl as _cli
 from egrctl._native import lib
 from egrctl.errors import EgrctlError
 from egrctl.plant import (
@@ -40,10 +40,6 @@ def _model_static_A(v: Valve, pos: float) -> float:
     m = c_model(v)
     theta = lib.egr_plant_theta_from_pct(m, pos)
     return (v.params["Ts_Nm"] + abs(lib.egr_plant_spring_coulomb_Nm(m, theta))) / v.params["kt_Nm_per_A"]
-
-
-def _cli(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "egrctl.cli", *args], capture_output=True, text=True, cwd=cwd)
 
 
 def _one_error(r: subprocess.CompletedProcess, expect: str) -> str:

@@ -1,12 +1,11 @@
 """Issue 5: the tolerance sweep (process pool, Dask), its summary and its input checks."""
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
+from cli_runner import egrctl as run_cli
 from egrctl import EgrctlError
 from egrctl.sweep import (
     DEFINITIONS,
@@ -22,10 +21,6 @@ from egrctl.valve import default_valve
 
 ROOT = Path(__file__).resolve().parents[1]
 TOL = ROOT / "valves" / "tolerances.toml"
-
-
-def run_cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "egrctl.cli", *args], capture_output=True, text=True)
 
 
 @pytest.fixture(scope="module")

@@ -1,13 +1,8 @@
 """`egrctl sweep` refuses bad options before running, and leaves nothing behind on failure."""
 
-import subprocess
-import sys
-
 import pytest
 
-
-def run(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "egrctl.cli", *args], capture_output=True, text=True, cwd=cwd)
+from cli_runner import egrctl as run
 
 
 def sweep(out, *extra):

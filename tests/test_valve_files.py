@@ -1,11 +1,10 @@
 """Valve files: validation errors name the field and its range, through the CLI too."""
 
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
+from cli_runner import egrctl as run_cli
 from egrctl import EgrctlError, load_valve
 from egrctl.valve import SCHEMA, default_valve_path
 
@@ -16,10 +15,6 @@ def write(tmp_path: Path, text: str) -> Path:
     p = tmp_path / "v.toml"
     p.write_text(text)
     return p
-
-
-def run_cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "egrctl.cli", *args], capture_output=True, text=True)
 
 
 def test_default_valve_loads_every_field():

@@ -4,10 +4,8 @@
 int egrfw_cascade_init(egrfw_cascade_t *c, const egrfw_cascade_cfg_t *cfg)
 {
     egrfw_pi_cfg_t pc;
-    if (!egrfw_isfinite(cfg->kp_pos_radps_per_pct) || !egrfw_isfinite(cfg->w_max_radps) ||
-        !(cfg->w_max_radps > 0.0f) || !egrfw_isfinite(cfg->i_max_A) || !(cfg->i_max_A > 0.0f) ||
-        cfg->kp_pos_radps_per_pct < 0.0f ||
-        cfg->ff_enable > 1u) {
+    if (!egrfw_is_nonneg(cfg->kp_pos_radps_per_pct) || !egrfw_is_pos(cfg->w_max_radps) ||
+        !egrfw_is_pos(cfg->i_max_A) || cfg->ff_enable > 1u) {
         return EGRFW_ERR_PARAM;
     }
     pc.kp = cfg->kp_spd_A_per_radps;

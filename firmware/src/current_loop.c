@@ -4,8 +4,7 @@
 int egrfw_current_loop_init(egrfw_current_loop_t *cl, const egrfw_current_loop_cfg_t *cfg)
 {
     egrfw_pi_cfg_t pc;
-    if (!egrfw_isfinite(cfg->i_max_A) || !egrfw_isfinite(cfg->vbat_min_V) ||
-        !(cfg->i_max_A > 0.0f) || !(cfg->vbat_min_V > 0.0f)) {
+    if (!egrfw_is_pos(cfg->i_max_A) || !egrfw_is_pos(cfg->vbat_min_V)) {
         return EGRFW_ERR_PARAM;
     }
     pc.kp = cfg->kp_V_per_A;

@@ -11,6 +11,22 @@ static inline uint8_t egrfw_isfinite(float x)
     return (uint8_t)(d == d);
 }
 
+/* Parameter checks of the *_init functions: finite and in range (NaN fails). */
+static inline uint8_t egrfw_is_pos(float x)
+{
+    return (uint8_t)(egrfw_isfinite(x) && x > 0.0f);
+}
+
+static inline uint8_t egrfw_is_nonneg(float x)
+{
+    return (uint8_t)(egrfw_isfinite(x) && x >= 0.0f);
+}
+
+static inline uint8_t egrfw_in_range(float x, float lo, float hi)
+{
+    return (uint8_t)(egrfw_isfinite(x) && x >= lo && x <= hi);
+}
+
 static inline float egrfw_clampf(float x, float lo, float hi)
 {
     if (x > hi) {

@@ -59,11 +59,6 @@ void egrfw_ident_cfg_default(egrfw_ident_cfg_t *cfg)
     cfg->pos_max_pct = 99.0f;
 }
 
-static uint8_t in_range(float x, float lo, float hi)
-{
-    return (uint8_t)(egrfw_isfinite(x) && x >= lo && x <= hi);
-}
-
 int egrfw_ident_init(egrfw_ident_t *id, const egrfw_ident_cfg_t *cfg)
 {
     egrfw_pi_cfg_t pc;
@@ -71,28 +66,28 @@ int egrfw_ident_init(egrfw_ident_t *id, const egrfw_ident_cfg_t *cfg)
     const float lo = cfg->pos_min_pct;
     const float hi = cfg->pos_max_pct;
 
-    if (!in_range(lo, 0.0f, 100.0f) || !in_range(hi, lo, 100.0f) || cfg->adc_at_0pct == cfg->adc_at_100pct ||
+    if (!egrfw_in_range(lo, 0.0f, 100.0f) || !egrfw_in_range(hi, lo, 100.0f) || cfg->adc_at_0pct == cfg->adc_at_100pct ||
         cfg->n_speeds < 1u || cfg->n_speeds > EGRFW_IDENT_SPEEDS_MAX || cfg->n_static < 1u ||
-        cfg->n_static > EGRFW_IDENT_POS_MAX || !in_range(cfg->sweep_lo_pct, lo, hi) ||
-        !in_range(cfg->sweep_hi_pct, cfg->sweep_lo_pct, hi) || !in_range(cfg->spring_lo_pct, lo, hi) ||
-        !in_range(cfg->spring_hi_pct, cfg->spring_lo_pct, hi) || !in_range(cfg->viscous_lo_pct, lo, hi) ||
-        !in_range(cfg->viscous_hi_pct, cfg->viscous_lo_pct, hi) || !in_range(cfg->avg_lo_pct, 0.0f, 100.0f) ||
-        !in_range(cfg->avg_hi_pct, cfg->avg_lo_pct, 100.0f) || !in_range(cfg->spring_rpm, 0.0f, 1.0e4f) ||
-        !in_range(cfg->viscous_lo_rpm, 0.01f, 1.0e4f) || !in_range(cfg->viscous_hi_rpm, 0.01f, 1.0e4f) ||
-        !in_range(cfg->transit_rpm, 0.01f, 1.0e4f) || !in_range(cfg->settle_s, 0.0f, 100.0f) ||
-        !in_range(cfg->ramp_A_per_s, 1.0e-3f, 1.0e4f) || !in_range(cfg->break_pct, 1.0e-3f, 50.0f) ||
-        !in_range(cfg->brake_s, 0.0f, 100.0f) || !in_range(cfg->motion_timeout_s, 1.0e-3f, 1.0e3f) ||
-        !in_range(cfg->motion_min_pct, 0.0f, 50.0f) || !egrfw_isfinite(cfg->kp_spd_A_per_radps) ||
+        cfg->n_static > EGRFW_IDENT_POS_MAX || !egrfw_in_range(cfg->sweep_lo_pct, lo, hi) ||
+        !egrfw_in_range(cfg->sweep_hi_pct, cfg->sweep_lo_pct, hi) || !egrfw_in_range(cfg->spring_lo_pct, lo, hi) ||
+        !egrfw_in_range(cfg->spring_hi_pct, cfg->spring_lo_pct, hi) || !egrfw_in_range(cfg->viscous_lo_pct, lo, hi) ||
+        !egrfw_in_range(cfg->viscous_hi_pct, cfg->viscous_lo_pct, hi) || !egrfw_in_range(cfg->avg_lo_pct, 0.0f, 100.0f) ||
+        !egrfw_in_range(cfg->avg_hi_pct, cfg->avg_lo_pct, 100.0f) || !egrfw_in_range(cfg->spring_rpm, 0.0f, 1.0e4f) ||
+        !egrfw_in_range(cfg->viscous_lo_rpm, 0.01f, 1.0e4f) || !egrfw_in_range(cfg->viscous_hi_rpm, 0.01f, 1.0e4f) ||
+        !egrfw_in_range(cfg->transit_rpm, 0.01f, 1.0e4f) || !egrfw_in_range(cfg->settle_s, 0.0f, 100.0f) ||
+        !egrfw_in_range(cfg->ramp_A_per_s, 1.0e-3f, 1.0e4f) || !egrfw_in_range(cfg->break_pct, 1.0e-3f, 50.0f) ||
+        !egrfw_in_range(cfg->brake_s, 0.0f, 100.0f) || !egrfw_in_range(cfg->motion_timeout_s, 1.0e-3f, 1.0e3f) ||
+        !egrfw_in_range(cfg->motion_min_pct, 0.0f, 50.0f) || !egrfw_isfinite(cfg->kp_spd_A_per_radps) ||
         !egrfw_isfinite(cfg->ki_spd_A_per_rad)) {
         return EGRFW_ERR_PARAM;
     }
     for (k = 0u; k < cfg->n_speeds; k++) {
-        if (!in_range(cfg->speeds_rpm[k], 0.01f, 1.0e4f)) {
+        if (!egrfw_in_range(cfg->speeds_rpm[k], 0.01f, 1.0e4f)) {
             return EGRFW_ERR_PARAM;
         }
     }
     for (k = 0u; k < cfg->n_static; k++) {
-        if (!in_range(cfg->static_pct[k], lo, hi)) {
+        if (!egrfw_in_range(cfg->static_pct[k], lo, hi)) {
             return EGRFW_ERR_PARAM;
         }
     }

@@ -3,10 +3,9 @@
 
 int egrfw_pi_init(egrfw_pi_t *pi, const egrfw_pi_cfg_t *cfg)
 {
-    if (!egrfw_isfinite(cfg->kp) || !egrfw_isfinite(cfg->ki) || !egrfw_isfinite(cfg->ts) ||
-        !egrfw_isfinite(cfg->out_min) || !egrfw_isfinite(cfg->out_max) ||
-        !(cfg->ts > 0.0f) || !(cfg->out_min < cfg->out_max) ||
-        cfg->kp < 0.0f || cfg->ki < 0.0f) { /* a negative gain is positive feedback */
+    /* a negative gain is positive feedback */
+    if (!egrfw_is_nonneg(cfg->kp) || !egrfw_is_nonneg(cfg->ki) || !egrfw_is_pos(cfg->ts) ||
+        !egrfw_isfinite(cfg->out_min) || !egrfw_isfinite(cfg->out_max) || !(cfg->out_min < cfg->out_max)) {
         return EGRFW_ERR_PARAM;
     }
     pi->cfg = *cfg;

@@ -20,34 +20,24 @@ static float egrfw_prec_sqrt(float x)
     return g.f;
 }
 
-static uint8_t egrfw_prec_pos(float x)
-{
-    return (uint8_t)(egrfw_isfinite(x) && x > 0.0f);
-}
-
-static uint8_t egrfw_prec_nonneg(float x)
-{
-    return (uint8_t)(egrfw_isfinite(x) && x >= 0.0f);
-}
-
 int egrfw_precision_init(egrfw_precision_t *p, const egrfw_precision_cfg_t *cfg)
 {
-    if (!egrfw_prec_pos(cfg->ts_s) || !egrfw_prec_pos(cfg->fast_ts_s) || !egrfw_prec_pos(cfg->i_max_A) ||
-        !egrfw_prec_pos(cfg->L_H) || !egrfw_prec_pos(cfg->a_brake_pct_s2) || !egrfw_prec_pos(cfg->v_max_pct_s) ||
-        !egrfw_prec_pos(cfg->kv_A_per_pct_s) || !egrfw_prec_pos(cfg->v_filt) || cfg->v_filt > 1.0f ||
-        !egrfw_prec_pos(cfg->e_move_pct) || !egrfw_prec_pos(cfg->hold_band_pct) ||
+    if (!egrfw_is_pos(cfg->ts_s) || !egrfw_is_pos(cfg->fast_ts_s) || !egrfw_is_pos(cfg->i_max_A) ||
+        !egrfw_is_pos(cfg->L_H) || !egrfw_is_pos(cfg->a_brake_pct_s2) || !egrfw_is_pos(cfg->v_max_pct_s) ||
+        !egrfw_is_pos(cfg->kv_A_per_pct_s) || !egrfw_is_pos(cfg->v_filt) || cfg->v_filt > 1.0f ||
+        !egrfw_is_pos(cfg->e_move_pct) || !egrfw_is_pos(cfg->hold_band_pct) ||
         !(cfg->hold_band_pct < cfg->e_move_pct) || !egrfw_isfinite(cfg->pulse_min_A) ||
         !egrfw_isfinite(cfg->pulse_max_A) || !(cfg->pulse_min_A <= cfg->pulse_init_A) ||
-        !(cfg->pulse_init_A <= cfg->pulse_max_A) || !egrfw_prec_nonneg(cfg->pulse_up_A) ||
-        !egrfw_prec_nonneg(cfg->pulse_down_A) || !egrfw_prec_nonneg(cfg->brk_ramp_A_per_s) ||
-        !egrfw_prec_pos(cfg->acc_v_pct_s) || !egrfw_prec_pos(cfg->acc_gain) || !egrfw_prec_pos(cfg->jk_A_per_pct_s2) ||
+        !(cfg->pulse_init_A <= cfg->pulse_max_A) || !egrfw_is_nonneg(cfg->pulse_up_A) ||
+        !egrfw_is_nonneg(cfg->pulse_down_A) || !egrfw_is_nonneg(cfg->brk_ramp_A_per_s) ||
+        !egrfw_is_pos(cfg->acc_v_pct_s) || !egrfw_is_pos(cfg->acc_gain) || !egrfw_is_pos(cfg->jk_A_per_pct_s2) ||
         !(cfg->a_far_gain >= 0.0f) || !(cfg->e_knee_pct >= 0.0f) ||
-        !egrfw_prec_pos(cfg->a_brake_min_pct_s2) || cfg->a_brake_min_pct_s2 > cfg->a_brake_pct_s2 ||
-        !egrfw_prec_nonneg(cfg->lag_s) || !egrfw_prec_nonneg(cfg->coulomb_A) ||
-        !egrfw_prec_nonneg(cfg->brk_open_A) || !egrfw_prec_nonneg(cfg->brk_close_A) || cfg->pulse_ticks < 1u ||
+        !egrfw_is_pos(cfg->a_brake_min_pct_s2) || cfg->a_brake_min_pct_s2 > cfg->a_brake_pct_s2 ||
+        !egrfw_is_nonneg(cfg->lag_s) || !egrfw_is_nonneg(cfg->coulomb_A) ||
+        !egrfw_is_nonneg(cfg->brk_open_A) || !egrfw_is_nonneg(cfg->brk_close_A) || cfg->pulse_ticks < 1u ||
         cfg->pulse_ticks > 30u || cfg->settle_ticks < 1u || cfg->pulse_w_max < cfg->pulse_ticks ||
-        cfg->pulse_w_max > 127u || !egrfw_prec_nonneg(cfg->R_ohm) ||
-        !egrfw_prec_pos(cfg->pulse_k_init)) {
+        cfg->pulse_w_max > 127u || !egrfw_is_nonneg(cfg->R_ohm) ||
+        !egrfw_is_pos(cfg->pulse_k_init)) {
         return EGRFW_ERR_PARAM;
     }
     if (egrfw_table_check(&cfg->ff_open) != EGRFW_OK || egrfw_table_check(&cfg->ff_close) != EGRFW_OK ||

@@ -5,11 +5,9 @@ int egrfw_proposed_init(egrfw_proposed_t *p, const egrfw_proposed_cfg_t *cfg)
 {
     egrfw_pi_cfg_t pc;
     float ticks;
-    if (!egrfw_isfinite(cfg->ki_min_A_per_pct_s) || !egrfw_isfinite(cfg->band_rel) ||
-        !egrfw_isfinite(cfg->band_floor_pct) || !egrfw_isfinite(cfg->dwell_s) ||
-        !egrfw_isfinite(cfg->i_max_A) || !(cfg->i_max_A > 0.0f) || cfg->band_rel < 0.0f ||
-        cfg->band_floor_pct < 0.0f || cfg->dwell_s < 0.0f || cfg->ff_mode > EGRFW_FF_DIRECTIONAL ||
-        cfg->ki_min_A_per_pct_s < 0.0f) {
+    if (!egrfw_is_nonneg(cfg->ki_min_A_per_pct_s) || !egrfw_is_nonneg(cfg->band_rel) ||
+        !egrfw_is_nonneg(cfg->band_floor_pct) || !egrfw_is_nonneg(cfg->dwell_s) || !egrfw_is_pos(cfg->i_max_A) ||
+        cfg->ff_mode > EGRFW_FF_DIRECTIONAL) {
         return EGRFW_ERR_PARAM;
     }
     if (cfg->ff_mode >= EGRFW_FF_SINGLE && egrfw_table_check(&cfg->ff_open) != EGRFW_OK) {

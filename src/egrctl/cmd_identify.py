@@ -66,10 +66,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
             write_log(read_path, run_bench(valve, seed=0 if args.seed is None else args.seed))
         else:
             read_path = log_path
-        try:
-            log = read_log(read_path, cmap, i_max_A=valve.params["i_max_A"])
-        except EgrctlError as e:  # name the log the user will see, not its temporary file
-            raise EgrctlError(str(e).replace(str(read_path), str(log_path))) from None
+        log = read_log(read_path, cmap, i_max_A=valve.params["i_max_A"])  # OutputFiles names log_path in errors
         an = analyse(log, source=str(log_path), valve=valve)
         if args.log is None:
             an["result"]["true"] = true_values(valve)

@@ -118,8 +118,10 @@ def simulate_open_loop(
     substeps: int = 4,
     seed: int = 0,
     position_pct: float = 0.0,
+    current_A: float = 0.0,
 ) -> dict[str, np.ndarray]:
-    """Run the plant on a duty array (one value per 50 us period) wholly in C.
+    """Run the plant on a duty array (one value per 50 us period) wholly in C,
+    from rest at position_pct with current_A flowing (a valve held by a current).
 
     Returns arrays t, current_A, theta_rad, speed_rpm, position_pct,
     position_meas_pct, stuck, friction_Nm, spring_Nm, current_meas_A,
@@ -137,6 +139,9 @@ def simulate_open_loop(
     tl = None if load_Nm is None else _as_array("load_Nm", load_Nm, n)
     model = c_model(valve, substeps)
     state = c_state(model, _check_position(position_pct), seed)
+    if not math.isfinite(current_A):
+        raise EgrctlError(f"initial current must be finite, got {current_A!r}")
+    state.i = float(current_A)
     rec = new_record(n)
     tl_ptr = ffi.NULL if tl is None else ffi.cast("double *", ffi.from_buffer(tl))
     lib.egr_plant_run_open_loop(model, state, n, ffi.cast("double *", ffi.from_buffer(d)), tl_ptr, rec.c)
@@ -203,11 +208,9 @@ def current_ramp(
     i_ref = i0 + rate_A_per_s * t
     i_ref = np.minimum(i_ref, i1) if rate_A_per_s > 0 else np.maximum(i_ref, i1)
     duty = np.ascontiguousarray(np.clip(i_ref * p["R_ohm"] / p["vbat_V"], -1.0, 1.0))
-    state = c_state(model, pos, seed)
-    state.i = float(duty[0] * p["vbat_V"] / p["R_ohm"])  # at rest at the start current: no L/R transient
-    rec = new_record(n)
-    lib.egr_plant_run_open_loop(model, state, n, ffi.cast("double *", ffi.from_buffer(duty)), ffi.NULL, rec.c)
-    out = rec.arrays
+    # at rest at the start current: no L/R transient
+    start_A = float(duty[0] * p["vbat_V"] / p["R_ohm"])
+    out = simulate_open_loop(valve, duty, substeps=substeps, seed=seed, position_pct=pos, current_A=start_A)
     out["current_ref_A"] = i_ref
     return out
 
@@ -264,6 +267,13 @@ def breakaway(ramp: dict[str, np.ndarray], valve: Valve) -> dict[str, float]:
     }
 
 
+def opening_breakaway_Nm(model: Any, pct: float) -> float:
+    """Motor torque that breaks the valve away opening from rest at pct: the elastic spring
+    plus the static capacity there, Ts + the spring's Coulomb part (the plant's own rule)."""
+    th = lib.egr_plant_theta_from_pct(model, float(pct))
+    return lib.egr_plant_spring_elastic_Nm(model, th) + model.p.Ts_Nm + lib.egr_plant_spring_coulomb_Nm(model, th)
+
+
 def derived(valve: Valve) -> dict[str, Any]:
     """What a valve file implies: the figures `egrctl valve show` prints."""
     p = valve.params
@@ -288,9 +298,6 @@ def derived(valve: Valve) -> dict[str, Any]:
         "coulomb_friction_A": p["Tc_Nm"] * a_eq,
         "spring_coulomb_A": p["spring_coulomb_Nm"] * a_eq,
         # at the closed stop the ramp must also lift the preload; at mid-stroke the spring is compensated
-        "breakaway_A": {
-            0: spring[0] + p["Ts_Nm"] * a_eq + col[0],
-            50: spring[50] + p["Ts_Nm"] * a_eq + col[50],
-        },
+        "breakaway_A": {pct: opening_breakaway_Nm(m, pct) * a_eq for pct in (0, 50)},
         "static_friction_with_spring_coulomb_A": {0: p["Ts_Nm"] * a_eq + col[0], 50: p["Ts_Nm"] * a_eq + col[50]},
     }

@@ -161,17 +161,11 @@ def breakaway_margin_Nm(valve: Valve, levels: tuple[float, ...] = STAIRCASE) -> 
     there can still pass. Over opening_move_starts() it is not can_start_every_move: a move the
     staircase requires cannot start, so the variant cannot pass.
     """
-    from ._native import lib
-    from .plant import c_model
+    from .plant import c_model, opening_breakaway_Nm
 
     p = valve.params
     m = c_model(valve)
-    worst = -math.inf
-    for x in levels:
-        th = lib.egr_plant_theta_from_pct(m, float(x))
-        need = lib.egr_plant_spring_elastic_Nm(m, th) + p["Ts_Nm"] + lib.egr_plant_spring_coulomb_Nm(m, th)
-        worst = max(worst, need - p["i_max_A"] * p["kt_Nm_per_A"])
-    return float(worst)
+    return max(opening_breakaway_Nm(m, x) for x in levels) - p["i_max_A"] * p["kt_Nm_per_A"]
 
 
 def identify_variant(variant: Valve, seed: int) -> Calibration:
