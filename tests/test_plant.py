@@ -242,8 +242,10 @@ def test_friction_record_at_an_end_stop_is_the_static_reaction(valve, friction_m
     out = egrctl.simulate_open_loop(v, np.full(int(0.5 / PERIOD_S), 1.0), position_pct=50.0)
     at_stop = out["position_pct"] >= 100.0 - 1e-9
     assert np.count_nonzero(at_stop) > 1000
-    fr = out["friction_Nm"][at_stop][1:]
-    cap = v.params["Ts_Nm"] + v.params["spring_coulomb_Nm"]
-    assert np.all(np.abs(fr) <= cap + 1e-12)
+    fr = out["friction_Nm"][at_stop][20:]  # from 1 ms after the impact
     if friction_model == "lugre":
         assert np.all(fr == 0.0)
+    else:  # full duty pushes far past the capacity: the friction holds at it, the stop takes the rest
+        m = c_model(v)
+        cap = v.params["Ts_Nm"] + lib.egr_plant_spring_coulomb_Nm(m, m.theta_max)
+        assert np.allclose(fr, cap, rtol=1e-12)
