@@ -151,7 +151,7 @@ void egrfw_ctrl_step(egrfw_ctrl_t *c, const egrfw_inputs_t *in, egrfw_outputs_t 
     if (c->div_count == 0u && c->mode != EGRFW_MODE_CURRENT) {
         if (c->mode == EGRFW_MODE_CONVENTIONAL) {
             float ff = 0.0f;
-            if (c->cfg.cascade.ff_enable && c->cfg.proposed.ff_open.n > 0u) {
+            if (c->cfg.cascade.ff_enable) {  /* an empty table gives 0 */
                 ff = egrfw_table_eval((const egrfw_table_t *)(const void *)&c->cfg.proposed.ff_open,
                                       c->setpoint_pct);
             }

@@ -24,27 +24,32 @@ float egrfw_pi_step_ex(egrfw_pi_t *pi, float e, float ki, float out_min, float o
 {
     const float p = pi->cfg.kp * e;
     float integ = pi->integ;
-    float u;
+    float u = p + integ;  /* ki == 0: integrator frozen */
 
     if (ki != 0.0f) {
         const float cand = integ + ki * pi->cfg.ts * e;
-        const float u_cand = p + cand;
+        uint8_t redo = 1u;
+        u = p + cand;
         /* conditional integration: integrate at most up to the saturation
          * edge, never further into saturation (the integrator is not reduced
          * by this rule either) */
-        if (u_cand > out_max && e > 0.0f) {
+        if (u > out_max && e > 0.0f) {
             integ = egrfw_maxf(integ, out_max - p);
-        } else if (u_cand < out_min && e < 0.0f) {
+        } else if (u < out_min && e < 0.0f) {
             integ = (integ < out_min - p) ? integ : (out_min - p);
         } else {
             integ = cand;
+            redo = (uint8_t)(cand > out_max || cand < out_min);
         }
-        /* the integrator alone never exceeds the output range */
-        integ = egrfw_clampf(integ, out_min, out_max);
+        /* the integrator alone never exceeds the output range; u = p + cand
+         * stands when neither rule changed the integrator (the usual case:
+         * no clamp and no second add on the critical path of the 20 kHz loop) */
+        if (redo) {
+            integ = egrfw_clampf(integ, out_min, out_max);
+            u = p + integ;
+        }
         pi->integ = integ;
     }
-    /* ki == 0: integrator frozen */
-    u = p + integ;
     pi->saturated = (uint8_t)((u > out_max) || (u < out_min));
     u = egrfw_clampf(u, out_min, out_max);
     pi->u = u;

@@ -21,27 +21,26 @@ void egrfw_supervisor_reset(egrfw_supervisor_t *s)
 
 uint8_t egrfw_supervisor_step(egrfw_supervisor_t *s, const egrfw_inputs_t *in, uint8_t need_speed)
 {
-    uint8_t safe = 0u;
+    uint32_t now = 0u;  /* the conditions present in this tick */
+    uint8_t safe;
 
-    if (in->pos_adc < s->cfg.adc_valid_min || in->pos_adc > s->cfg.adc_valid_max) {
-        s->flags |= (uint32_t)EGRFW_FLAG_POS_SENSOR_FAULT;  /* latched */
-    }
-    if (s->flags & (uint32_t)EGRFW_FLAG_POS_SENSOR_FAULT) {
-        safe = 1u;
+    /* adc_valid_min <= pos_adc <= adc_valid_max in one unsigned compare (min < max) */
+    if ((uint16_t)(in->pos_adc - s->cfg.adc_valid_min) > (uint16_t)(s->cfg.adc_valid_max - s->cfg.adc_valid_min)) {
+        now |= (uint32_t)EGRFW_FLAG_POS_SENSOR_FAULT;
     }
     if (!egrfw_isfinite(in->current_A)) {
-        s->flags |= (uint32_t)EGRFW_FLAG_CURRENT_INVALID;
-        safe = 1u;
+        now |= (uint32_t)EGRFW_FLAG_CURRENT_INVALID;
     }
     if (!egrfw_isfinite(in->vbat_V)) {
-        s->flags |= (uint32_t)EGRFW_FLAG_VBAT_INVALID;
-        safe = 1u;
+        now |= (uint32_t)EGRFW_FLAG_VBAT_INVALID;
     }
     if (need_speed && (!in->speed_valid || !egrfw_isfinite(in->speed_radps))) {
-        s->flags |= (uint32_t)EGRFW_FLAG_SPEED_INVALID;
-        safe = 1u;
+        now |= (uint32_t)EGRFW_FLAG_SPEED_INVALID;
     }
     /* TODO: stall / overcurrent / thermal supervision. */
+    s->flags |= now;
+    /* safe while any condition is present, and for good once the sensor fault latched */
+    safe = (uint8_t)(now != 0u || (s->flags & (uint32_t)EGRFW_FLAG_POS_SENSOR_FAULT) != 0u);
     s->safe = safe;
     return safe;
 }

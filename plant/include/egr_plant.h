@@ -71,7 +71,9 @@ typedef struct {
     double ai_period, bi_period; /* the same over a whole period */
     double pos_beta, speed_beta; /* per-period first-order lag factors */
     double adc_max, adc_per_pct, pct_per_adc;
+    double adc_at_0pct;     /* pos_adc_at_0pct as a double */
     double normal_table[EGR_NORMAL_TABLE_N + 1];
+    double normal_slope[EGR_NORMAL_TABLE_N]; /* normal_table[k + 1] - normal_table[k] */
 } egr_plant_model_t;
 
 /* Mutable state. */
@@ -104,8 +106,7 @@ typedef struct {
 
 /* One sample of what the sensors show to the controller. */
 typedef struct {
-    uint16_t pos_adc;
-    double position_meas_pct;
+    uint16_t pos_adc;       /* egr_plant_record turns it into position_meas_pct */
     double current_meas_A;
     double vbat_V;
     double speed_meas_radps;

@@ -123,8 +123,7 @@ static double rng_normal(const egr_plant_model_t *m, uint64_t s[2])
     uint64_t r = rng_next(s);
     uint32_t idx = (uint32_t)(r >> 54); /* 10 bits */
     double frac = (double)(uint32_t)(r & 0xffffffffULL) * (1.0 / 4294967296.0);
-    const double *t = m->normal_table;
-    return t[idx] + frac * (t[idx + 1] - t[idx]);
+    return m->normal_table[idx] + frac * m->normal_slope[idx];
 }
 
 /* ---------- kinematics and torques */
@@ -289,7 +288,9 @@ int egr_plant_model_init(egr_plant_model_t *m, const egr_plant_params_t *p,
     m->adc_max = (double)((1u << p->pos_adc_bits) - 1u);
     m->adc_per_pct = (p->pos_adc_at_100pct - p->pos_adc_at_0pct) / 100.0;
     m->pct_per_adc = 1.0 / m->adc_per_pct;
+    m->adc_at_0pct = p->pos_adc_at_0pct;
     build_normal_table(m->normal_table);
+    for (int k = 0; k < EGR_NORMAL_TABLE_N; k++) m->normal_slope[k] = m->normal_table[k + 1] - m->normal_table[k];
     return EGR_PLANT_OK;
 }
 
@@ -470,7 +471,7 @@ static void lugre_substep(const egr_plant_model_t *m, egr_plant_state_t *s, doub
 
 void egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s, double duty, double TL_Nm)
 {
-    if (!(duty >= -1.0 && duty <= 1.0)) duty = duty > 1.0 ? 1.0 : (duty < -1.0 ? -1.0 : 0.0); /* NaN: 0 */
+    if (!(fabs(duty) <= 1.0)) duty = duty > 1.0 ? 1.0 : (duty < -1.0 ? -1.0 : 0.0); /* NaN: 0 */
     const double v = duty * m->p.vbat_V;
     s->tl_Nm = TL_Nm;
     const int karnopp = m->p.friction_model != EGR_FRICTION_LUGRE;
@@ -518,14 +519,15 @@ void egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s, double dut
 void egr_plant_sense(const egr_plant_model_t *m, egr_plant_state_t *s, egr_plant_sensors_t *out)
 {
     const egr_plant_params_t *p = &m->p;
-    double x = p->pos_adc_at_0pct + m->adc_per_pct * s->pos_filt_pct;
+    double x = m->adc_at_0pct + m->adc_per_pct * s->pos_filt_pct;
     double counts = x <= 0.0 ? 0.0 : floor(x + 0.5); /* round half up */
     if (counts > m->adc_max) counts = m->adc_max;
     out->pos_adc = (uint16_t)counts;
-    out->position_meas_pct = (counts - p->pos_adc_at_0pct) * m->pct_per_adc;
     double noise = p->current_noise_A > 0.0 ? p->current_noise_A * rng_normal(m, s->rng) : 0.0;
-    out->current_meas_A = s->i + p->current_offset_A + noise;
-    out->vbat_V = p->vbat_V;
+    /* i + 0.0 is i (but for the sign of a zero): no add on the loop's critical path */
+    const double i = p->current_offset_A != 0.0 ? s->i + p->current_offset_A : s->i;
+    out->current_meas_A = i + noise;
+    out->vbat_V = p->vbat_V; /* an ideal supply: egr_sil_run relies on it being constant */
     out->speed_meas_radps = s->speed_filt;
 }
 
@@ -556,7 +558,7 @@ void egr_plant_record(const egr_plant_model_t *m, const egr_plant_state_t *s,
     rec->theta_rad[k] = s->theta;
     rec->speed_rpm[k] = s->w * (1.0 / RPM_TO_RADPS);
     rec->position_pct[k] = s->pos_true_pct;
-    rec->position_meas_pct[k] = sens->position_meas_pct;
+    rec->position_meas_pct[k] = (sens->pos_adc - m->adc_at_0pct) * m->pct_per_adc;
     rec->stuck[k] = (uint8_t)s->stuck;
     sample_torques(m, s, &rec->friction_Nm[k], &rec->spring_Nm[k]);
     rec->current_meas_A[k] = sens->current_meas_A;

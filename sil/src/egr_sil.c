@@ -29,12 +29,16 @@ __attribute__((flatten)) int egr_sil_run(const egr_plant_model_t *m, egr_plant_s
     const size_t fault_from = in->adc_fault_from;
     const uint16_t fault_value = in->adc_fault_value;
     fin.speed_valid = in->speed_valid;
+    /* the plant's supply is ideal (egr_plant_sense): its float once, not per period */
+    fin.vbat_V = (float)m->p.vbat_V;
     size_t next_rec = (prec && frec) ? 0 : n, j = 0; /* n: never record */
+    /* Period k samples the sensors at the end of period k - 1's plant step:
+     * the fresh current goes to the firmware without a round trip through
+     * memory (the loop is bound by the latency of current -> duty -> current). */
+    if (n) egr_plant_sense(m, s, &sens);
     for (size_t k = 0; k < n; k++) {
-        egr_plant_sense(m, s, &sens);
         fin.pos_adc = (k >= fault_from) ? fault_value : sens.pos_adc;
         fin.current_A = (float)sens.current_meas_A;
-        fin.vbat_V = (float)sens.vbat_V;
         fin.speed_radps = (float)sens.speed_meas_radps;
         if (sp && sp[k] != last_sp) {
             last_sp = sp[k];
@@ -48,6 +52,7 @@ __attribute__((flatten)) int egr_sil_run(const egr_plant_model_t *m, egr_plant_s
             egr_plant_record(m, s, &sens, prec, j++);
         }
         egr_plant_step(m, s, fout.enable ? (double)fout.duty : 0.0, load ? load[k] : 0.0);
+        if (k + 1 < n) egr_plant_sense(m, s, &sens);
     }
     return 0;
 }

@@ -1,7 +1,7 @@
 /* egrfw/current_loop.h - 20 kHz armature current loop, i_ref -> duty.
  *
  * |i_ref| is limited to i_max_A; a PI computes the bridge voltage (anti-windup
- * on +-vbat), which is divided by the measured battery voltage (guarded by
+ * on +-vbat), which is scaled by 1/(measured battery voltage) (guarded by
  * vbat_min_V) so the loop gain does not depend on the supply (9..16 V).
  * Pole-zero-cancelling tuning: kp = L*wc, ki = R*wc (computed off-target).
  */
