@@ -68,18 +68,18 @@ def step_metrics(
 ) -> dict[str, float | bool | None]:
     requested_window_s = pp_window_s
     pp_key_1s = pp_window_s == PP_WINDOW_S
-    sel = (t >= seg.t0) & (t < seg.t1)
-    ts, x, st = t[sel], position_pct[sel], stuck[sel].astype(int)
+    # t is increasing: the segment, and the windows at its end, are slices (views, no copies)
+    i0, i1 = np.searchsorted(t, (seg.t0, seg.t1))
+    ts, x, st = t[i0:i1], position_pct[i0:i1], stuck[i0:i1]
     if ts.size < 2:
         raise ValueError("segment has fewer than two samples")
     end = ts[-1]
     # a hold shorter than twice the window is judged on its second half only:
     # the move itself is not oscillation
     pp_window_s = min(pp_window_s, 0.5 * (end - seg.t0))
-    last_final = ts >= end - FINAL_WINDOW_S
-    last_pp = ts >= end - pp_window_s
-    final = float(np.mean(x[last_final]))
-    pp = float(np.ptp(x[last_pp]))
+    k_final, k_pp = np.searchsorted(ts, (end - FINAL_WINDOW_S, end - pp_window_s))
+    final = float(np.mean(x[k_final:]))
+    pp = float(np.ptp(x[k_pp:]))
     hunting = pp > HUNTING_PP_PCT
     err = x - seg.setpoint_pct
     outside = np.flatnonzero(np.abs(err) > band_pct)
@@ -94,7 +94,8 @@ def step_metrics(
     # the direction of the move the valve really has to make, from where it is at t0
     direction = np.sign(seg.setpoint_pct - seg.start_pct) or 1.0
     overshoot = float(max(0.0, np.max(err * direction)))
-    slips = int(np.count_nonzero((st[:-1] == 1) & (st[1:] == 0) & last_pp[1:]))
+    st_pp = st[max(k_pp - 1, 0) :]  # stuck -> moving transitions that end in the window
+    slips = int(np.count_nonzero((st_pp[:-1] == 1) & (st_pp[1:] == 0)))
     moving = np.flatnonzero(st == 0)
     if moving.size == 0:
         rest = 0.0
