@@ -3,10 +3,12 @@
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from cli_runner import egrctl as run_cli
 from egrctl import EgrctlError
+from egrctl.sensitivity import pass_rate_by_quarter, spread, strongest
 from egrctl.sweep import (
     DEFINITIONS,
     breakaway_margin_Nm,
@@ -115,8 +117,44 @@ def test_mini_sweep_pass_rates(mini):
     assert summ["precision"]["hunting_rate"] <= 0.25
     assert summ["precision"]["worst_abs_error_pct"]["p50"] < 0.5 * summ["proposed"]["worst_abs_error_pct"]["p50"]
     assert (out / "distributions.png").stat().st_size > 1000
+    assert (out / "sensitivity.png").stat().st_size > 1000
     assert (out / "variants.json").exists()
     assert "12/12" in r.stderr + r.stdout  # the rich progress bar
+
+
+def test_pass_rate_per_quarter_of_each_tolerance(mini):
+    out, s, r = mini
+    byq = s["summary_by_quarter"]
+    variants = json.loads((out / "variants.json").read_text())
+    assert set(byq) == set(variants[0]["params"]) == set(load_tolerances(TOL, default_valve()))
+    for row in byq.values():
+        # quarters of 12 variants: 3 each, ordered by the drawn value
+        for a, b in zip(row["range"], row["range"][1:], strict=False):
+            assert a[0] <= a[1] <= b[0] <= b[1]
+        for c, summ in s["summary"].items():
+            assert len(row[c]) == 4
+            assert sum(row[c]) / 4 == pytest.approx(summ["pass_rate"])  # equal groups: the mean is the rate
+    if s["summary"]["precision"]["pass_rate"] < 1.0:
+        assert "most sensitive to" in r.stdout
+
+
+def _fake(params, passed):
+    return {"params": params, "controllers": {"x": {"pass": passed}}}
+
+
+def test_quarters_name_the_tolerance_that_decides():
+    # pass only when a > 0.5; b is unrelated (each of its quarters: one pass, one fail)
+    rs = [_fake({"a": a, "b": b}, a > 0.5) for a, b in zip(np.linspace(0, 1, 8), [1, 3, 5, 7, 2, 4, 6, 8], strict=True)]
+    byq = pass_rate_by_quarter(rs, ("x",))
+    assert byq["a"]["x"] == [0.0, 0.0, 1.0, 1.0]
+    assert byq["a"]["range"][0] == [0.0, pytest.approx(1 / 7)]
+    assert byq["b"]["x"] == [0.5] * 4
+    assert spread(byq["a"], "x") == 1.0 and spread(byq["b"], "x") == 0.0
+    assert strongest(byq, "x") == ["a 0 % (0..0.143) -> 100 % (0.857..1)"]  # b: flat, not listed
+    # fewer variants than quarters: empty quarters are None, and no ranking from them
+    few = pass_rate_by_quarter(rs[:2], ("x",))
+    assert few["a"]["x"].count(None) == 2
+    assert strongest(few, "x") == []
 
 
 def test_breakaway_at_the_holds_and_at_the_move_starts():

@@ -92,12 +92,14 @@ Exit status: 0 if every hold of every controller passes (PASS), 1 if any hold
 fails (FAIL), 2 for bad input."""
 
 
+FILES = ("summary.json", "variants.json", "distributions.png", "sensitivity.png")
 SCHEDULER_RE = re.compile(r"^(tcp|tls|inproc|ucx)://[^\s:/]+(:\d+)?$|^[^\s:/]+:\d+$")
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     from .cli import write_json
     from .outputs import OutputFiles
+    from .sensitivity import plot_sensitivity, strongest
     from .sweep import load_tolerances, pass_rate_text, plot_sweep, run_sweep
     from .valve import load_valve
 
@@ -111,7 +113,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     jobs = args.jobs if args.jobs is not None else max(1, min(os.cpu_count() or 1, args.n))
     with OutputFiles() as files:
         files.folder(out)  # fail before the run, not after it
-        paths = {name: files.path(out / name) for name in ("summary.json", "variants.json", "distributions.png")}
+        paths = {name: files.path(out / name) for name in FILES}
         res = run_sweep(
             valve,
             tol,
@@ -126,12 +128,18 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         write_json(paths["summary.json"], {k: v for k, v in res.items() if k != "variants"})
         write_json(paths["variants.json"], res["variants"])
         plot_sweep(res, paths["distributions.png"])
+        plot_sensitivity(res, paths["sensitivity.png"])
     for c, s in res["summary"].items():
         e = s["worst_abs_error_pct"]
         print(f"{c:>13}: {pass_rate_text(s)}")
         print(
             f"{'':>13}  hunting {100 * s['hunting_rate']:.1f} %, worst |error| p50 {e['p50']:.3f} p99 {e['p99']:.3f} %"
         )
+        lines = strongest(res["summary_by_quarter"], c)
+        if lines:
+            print(f"{'':>13}  most sensitive to (pass rate, lowest -> highest quarter of the drawn values):")
+            for line in lines:
+                print(f"{'':>13}    {line}")
     if args.calibration_mode == "b":
         failed = res["identification_failed"]
         print(
@@ -139,7 +147,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             if failed
             else f"identified all {args.n} variants"
         )
-    print(f"-> {out / 'summary.json'}, variants.json, distributions.png")
+    print(f"-> {out / FILES[0]}, {', '.join(FILES[1:])}")
     return 0
 
 
@@ -175,7 +183,7 @@ def register(sub: Any) -> None:
     )
     w.add_argument("--n", type=_positive_int, required=True, help="number of variants")
     w.add_argument("--seed", type=seed_int, default=0, help="seed of the variant draw and the sensor noise (0)")
-    w.add_argument("--out", required=True, help="output folder (summary.json, variants.json, distributions.png)")
+    w.add_argument("--out", required=True, help=f"output folder ({', '.join(FILES)})")
     w.add_argument("--jobs", type=_positive_int, default=None, help="worker processes (default: CPU count)")
     w.add_argument(
         "--scheduler", default=None, help="Dask scheduler address (tcp://host:8786) instead of the local pool"

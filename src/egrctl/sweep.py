@@ -39,6 +39,7 @@ from .calibration import Calibration, from_valve
 from .errors import EgrctlError
 from .metrics import TARGET_PP_PCT
 from .scenario import STAIRCASE, run_staircase, staircase_bounds
+from .sensitivity import pass_rate_by_quarter
 from .tomlfile import read_toml
 from .tuning import (
     BLOCK_CONTROLLER,
@@ -382,6 +383,7 @@ def run_sweep(
         "tolerances": {k: list(v) for k, v in tolerances.items()},
         "controllers": list(controllers),
         "summary": summarize(results, controllers),
+        "summary_by_quarter": pass_rate_by_quarter(results, controllers),
         "definitions": DEFINITIONS,
         "identification_failed": sum(1 for r in results if r["calibration"].startswith("identification failed")),
         "variants": results,
