@@ -72,6 +72,23 @@ def test_shipped_tolerances_cover_the_issue_ranges():
     assert all(p["Tc_Nm"] <= p["Ts_Nm"] for p in a)
 
 
+def test_normal_draws_stay_in_range_and_gather_in_the_middle():
+    nom = default_valve()
+    tol = load_tolerances(TOL, nom)
+    u = draw_variants(nom, tol, 2000, 5)
+    g = draw_variants(nom, tol, 2000, 5, "normal")
+    for k, (lo, hi) in tol.items():
+        x = np.array([p[k] for p in g])
+        assert lo <= x.min() and x.max() <= hi
+        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        # +-3 sigma range: sigma = half / 3, truncated at 3 sigma; uniform: half / sqrt(3)
+        assert np.std(x) == pytest.approx(half / 3, rel=0.08)
+        assert np.std([p[k] for p in u]) == pytest.approx(half / np.sqrt(3), rel=0.08)
+        assert abs(np.mean(x) - mid) < 0.05 * half
+    with pytest.raises(EgrctlError, match="distribution must be one of uniform, normal"):
+        draw_variants(nom, tol, 1, 0, "lognormal")
+
+
 def test_mini_sweep_pass_rates(mini):
     out, s, r = mini
     summ = s["summary"]
@@ -95,6 +112,7 @@ def test_mini_sweep_pass_rates(mini):
     # summary.json says what its break-away keys mean
     assert {k for k in summ["precision"] if "break_away" in k or "start" in k} <= set(s["definitions"])
     assert s["definitions"] == DEFINITIONS
+    assert s["distribution"] == "uniform"
     variants = json.loads((out / "variants.json").read_text())
     for v in variants:
         assert v["can_break_away_everywhere"] == (v["breakaway_shortfall_Nm"] <= 0)

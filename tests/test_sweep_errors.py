@@ -22,6 +22,12 @@ def test_bad_scheduler_address(tmp_path):
     assert not (tmp_path / "o").exists()
 
 
+def test_unknown_distribution(tmp_path):
+    r = sweep(tmp_path / "o", "--distribution", "gauss")
+    one_line_error(r, "--distribution must be one of uniform, normal")
+    assert not (tmp_path / "o").exists()
+
+
 def test_unwritable_output_fails_before_the_run_and_leaves_nothing(tmp_path):
     out = tmp_path / "o"
     (out / "variants.json").mkdir(parents=True)

@@ -100,11 +100,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from .cli import write_json
     from .outputs import OutputFiles
     from .sensitivity import plot_sensitivity, strongest
-    from .sweep import load_tolerances, pass_rate_text, plot_sweep, run_sweep
+    from .sweep import DISTRIBUTIONS, load_tolerances, pass_rate_text, plot_sweep, run_sweep
     from .valve import load_valve
 
     valve = load_valve(args.valve)
     tol = load_tolerances(args.tolerances, valve)
+    if args.distribution not in DISTRIBUTIONS:
+        raise EgrctlError(f"--distribution must be one of {', '.join(DISTRIBUTIONS)}, got {args.distribution!r}")
     if args.scheduler is not None and not SCHEDULER_RE.match(args.scheduler):
         raise EgrctlError(f"--scheduler must look like tcp://host:8786, got {args.scheduler!r}")
     out = Path(args.out)
@@ -124,6 +126,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             jobs=jobs,
             scheduler=args.scheduler,
             progress=not args.quiet,
+            distribution=args.distribution,
         )
         write_json(paths["summary.json"], {k: v for k, v in res.items() if k != "variants"})
         write_json(paths["variants.json"], res["variants"])
@@ -193,6 +196,12 @@ def register(sub: Any) -> None:
         choices=("a", "b"),
         default="a",
         help="a: nominal calibration for every variant; b: identify each variant first",
+    )
+    w.add_argument(
+        "--distribution",
+        default="uniform",
+        help="how each parameter is drawn over its range: uniform (default, every value equally likely) "
+        "or normal (the range is +-3 sigma, draws beyond it are redrawn)",
     )
     w.add_argument("--quiet", action="store_true", help="no progress bar")
     w.set_defaults(func=cmd_sweep)

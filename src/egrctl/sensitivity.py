@@ -84,7 +84,7 @@ def plot_sensitivity(res: dict[str, Any], path: Path) -> Path:
         ax.set_ylabel("pass %")
     axes.flat[0].legend(fontsize=7)
     fig.suptitle(
-        f"pass rate per quarter of each tolerance: {res['n']} variants, seed {res['seed']}, "
+        f"pass rate per quarter of each tolerance: {res['n']} variants ({res['distribution']}), seed {res['seed']}, "
         f"calibration mode {res['calibration_mode']}"
     )
     fig.tight_layout()

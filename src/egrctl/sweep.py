@@ -121,12 +121,33 @@ def load_tolerances(path: str | Path, nominal: Valve) -> dict[str, tuple[float, 
     return out
 
 
-def draw_variants(nominal: Valve, tol: dict[str, tuple[float, float]], n: int, seed: int) -> list[dict[str, float]]:
+DISTRIBUTIONS = ("uniform", "normal")
+
+
+def _draw(rng: np.random.Generator, lo: float, hi: float, distribution: str) -> float:
+    if distribution == "uniform" or lo == hi:
+        return float(rng.uniform(lo, hi))
+    # normal: the range is +-3 sigma about its middle (a capable process, Cpk = 1);
+    # the 0.27 % beyond it are drawn again, a production test rejects them
+    mid, sigma = 0.5 * (lo + hi), (hi - lo) / 6.0
+    while True:
+        x = float(rng.normal(mid, sigma))
+        if lo <= x <= hi:
+            return x
+
+
+def draw_variants(
+    nominal: Valve, tol: dict[str, tuple[float, float]], n: int, seed: int, distribution: str = "uniform"
+) -> list[dict[str, float]]:
+    """n variants; every toleranced parameter drawn independently over its range, uniformly (every
+    value in the range equally likely: the demanding default) or normally (see _draw)."""
+    if distribution not in DISTRIBUTIONS:
+        raise EgrctlError(f"distribution must be one of {', '.join(DISTRIBUTIONS)}, got {distribution!r}")
     rng = np.random.default_rng(seed)
     keys = sorted(tol)
     out = []
     for _ in range(n):
-        out.append({k: float(rng.uniform(*tol[k])) for k in keys})  # Ts >= Tc: load_tolerances checks
+        out.append({k: _draw(rng, *tol[k], distribution) for k in keys})  # Ts >= Tc: load_tolerances checks
     return out
 
 
@@ -345,6 +366,7 @@ def run_sweep(
     scheduler: str | None = None,
     progress: bool = True,
     options: dict[str, float] | None = None,
+    distribution: str = "uniform",
 ) -> dict[str, Any]:
     for c in controllers:
         if c not in POSITION_CONTROLLERS or c not in CONTROLLERS:
@@ -355,7 +377,7 @@ def run_sweep(
         raise EgrctlError(f"--n must be at least 1, got {n}")
     if jobs < 1:
         raise EgrctlError(f"--jobs must be at least 1, got {jobs}")
-    variants = draw_variants(nominal, tolerances, n, seed)
+    variants = draw_variants(nominal, tolerances, n, seed, distribution)
     for p in variants:  # fail early, in this process, on an invalid draw
         nominal.with_params(**p)
     cal = from_valve(nominal) if mode == "a" else None
@@ -379,6 +401,7 @@ def run_sweep(
         "n": n,
         "seed": seed,
         "calibration_mode": mode,
+        "distribution": distribution,
         "valve": nominal.name,
         "tolerances": {k: list(v) for k, v in tolerances.items()},
         "controllers": list(controllers),
@@ -417,7 +440,8 @@ def plot_sweep(res: dict[str, Any], path: Path) -> Path:
         ax.set_ylabel("count")
         ax.legend()
     fig.suptitle(
-        f"tolerance sweep: {res['n']} variants, seed {res['seed']}, calibration mode {res['calibration_mode']}"
+        f"tolerance sweep: {res['n']} variants ({res['distribution']}), seed {res['seed']}, "
+        f"calibration mode {res['calibration_mode']}"
     )
     rates = "\n".join(f"{c}: {pass_rate_text(res['summary'][c])}" for c in ctrls)
     fig.text(0.01, 0.01, rates, fontsize=8, va="bottom", family="monospace")
