@@ -3,10 +3,12 @@
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from cli_runner import egrctl as run_cli
 from egrctl import EgrctlError
+from egrctl.sensitivity import pass_rate_by_quarter, spread, strongest
 from egrctl.sweep import (
     DEFINITIONS,
     breakaway_margin_Nm,
@@ -70,6 +72,23 @@ def test_shipped_tolerances_cover_the_issue_ranges():
     assert all(p["Tc_Nm"] <= p["Ts_Nm"] for p in a)
 
 
+def test_normal_draws_stay_in_range_and_gather_in_the_middle():
+    nom = default_valve()
+    tol = load_tolerances(TOL, nom)
+    u = draw_variants(nom, tol, 2000, 5)
+    g = draw_variants(nom, tol, 2000, 5, "normal")
+    for k, (lo, hi) in tol.items():
+        x = np.array([p[k] for p in g])
+        assert lo <= x.min() and x.max() <= hi
+        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        # +-3 sigma range: sigma = half / 3, truncated at 3 sigma; uniform: half / sqrt(3)
+        assert np.std(x) == pytest.approx(half / 3, rel=0.08)
+        assert np.std([p[k] for p in u]) == pytest.approx(half / np.sqrt(3), rel=0.08)
+        assert abs(np.mean(x) - mid) < 0.05 * half
+    with pytest.raises(EgrctlError, match="distribution must be one of uniform, normal"):
+        draw_variants(nom, tol, 1, 0, "lognormal")
+
+
 def test_mini_sweep_pass_rates(mini):
     out, s, r = mini
     summ = s["summary"]
@@ -93,6 +112,7 @@ def test_mini_sweep_pass_rates(mini):
     # summary.json says what its break-away keys mean
     assert {k for k in summ["precision"] if "break_away" in k or "start" in k} <= set(s["definitions"])
     assert s["definitions"] == DEFINITIONS
+    assert s["distribution"] == "uniform"
     variants = json.loads((out / "variants.json").read_text())
     for v in variants:
         assert v["can_break_away_everywhere"] == (v["breakaway_shortfall_Nm"] <= 0)
@@ -115,8 +135,44 @@ def test_mini_sweep_pass_rates(mini):
     assert summ["precision"]["hunting_rate"] <= 0.25
     assert summ["precision"]["worst_abs_error_pct"]["p50"] < 0.5 * summ["proposed"]["worst_abs_error_pct"]["p50"]
     assert (out / "distributions.png").stat().st_size > 1000
+    assert (out / "sensitivity.png").stat().st_size > 1000
     assert (out / "variants.json").exists()
     assert "12/12" in r.stderr + r.stdout  # the rich progress bar
+
+
+def test_pass_rate_per_quarter_of_each_tolerance(mini):
+    out, s, r = mini
+    byq = s["summary_by_quarter"]
+    variants = json.loads((out / "variants.json").read_text())
+    assert set(byq) == set(variants[0]["params"]) == set(load_tolerances(TOL, default_valve()))
+    for row in byq.values():
+        # quarters of 12 variants: 3 each, ordered by the drawn value
+        for a, b in zip(row["range"], row["range"][1:], strict=False):
+            assert a[0] <= a[1] <= b[0] <= b[1]
+        for c, summ in s["summary"].items():
+            assert len(row[c]) == 4
+            assert sum(row[c]) / 4 == pytest.approx(summ["pass_rate"])  # equal groups: the mean is the rate
+    if s["summary"]["precision"]["pass_rate"] < 1.0:
+        assert "most sensitive to" in r.stdout
+
+
+def _fake(params, passed):
+    return {"params": params, "controllers": {"x": {"pass": passed}}}
+
+
+def test_quarters_name_the_tolerance_that_decides():
+    # pass only when a > 0.5; b is unrelated (each of its quarters: one pass, one fail)
+    rs = [_fake({"a": a, "b": b}, a > 0.5) for a, b in zip(np.linspace(0, 1, 8), [1, 3, 5, 7, 2, 4, 6, 8], strict=True)]
+    byq = pass_rate_by_quarter(rs, ("x",))
+    assert byq["a"]["x"] == [0.0, 0.0, 1.0, 1.0]
+    assert byq["a"]["range"][0] == [0.0, pytest.approx(1 / 7)]
+    assert byq["b"]["x"] == [0.5] * 4
+    assert spread(byq["a"], "x") == 1.0 and spread(byq["b"], "x") == 0.0
+    assert strongest(byq, "x") == ["a 0 % (0..0.143) -> 100 % (0.857..1)"]  # b: flat, not listed
+    # fewer variants than quarters: empty quarters are None, and no ranking from them
+    few = pass_rate_by_quarter(rs[:2], ("x",))
+    assert few["a"]["x"].count(None) == 2
+    assert strongest(few, "x") == []
 
 
 def test_breakaway_at_the_holds_and_at_the_move_starts():
