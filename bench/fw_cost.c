@@ -35,13 +35,11 @@ int main(int argc, char **argv)
     egr_plant_state_init(&m, &s, 0.0, 1);
     if (egrfw_ctrl_init(&c, &cfg) != 0) return 1;
     const size_t n = (size_t)(20000.0 * (argc > 3 ? atof(argv[3]) : 1.0));
-    double *sp = malloc(n * sizeof *sp); /* host harness: the firmware itself never allocates */
-    if (!sp) return 1;
-    for (size_t k = 0; k < n; k++) sp[k] = 80.0;
-    egr_sil_input_t in = {n, sp, NULL, NULL, 1, (uint32_t)n, 0, 1};
+    const uint32_t sp_at = 0;
+    const double sp = 80.0;
+    egr_sil_input_t in = {n, 1, &sp_at, &sp, NULL, NULL, 1, (uint32_t)n, 0, 1};
     egr_sil_run(&m, &s, &c, &in, NULL, NULL);
     printf("ticks %u position-task runs %u final position %.17g %%\n", (unsigned)c.tick, (unsigned)c.pos_task_count,
            egr_plant_position_pct(&m, s.theta));
-    free(sp);
     return 0;
 }

@@ -249,3 +249,23 @@ def test_friction_record_at_an_end_stop_is_the_static_reaction(valve, friction_m
         m = c_model(v)
         cap = v.params["Ts_Nm"] + lib.egr_plant_spring_coulomb_Nm(m, m.theta_max)
         assert np.allclose(fr, cap, rtol=1e-12)
+
+
+def test_stribeck_curve_is_the_exponential_to_rounding(valve):
+    """The plant's inline exp (egr_plant.c: exp_neg) gives the Stribeck curve
+    Tc + (Ts - Tc) exp(-(w/ws)^2) + B w as libm's exp does, to an ulp or two,
+    over the whole Stribeck region; beyond its cut the level is Tc."""
+    p = valve.params
+    m = c_model(valve)
+    tc, ts, b = p["Tc_Nm"], p["Ts_Nm"], p["B_Nm_s_per_rad"]
+    ws = m.ws_radps
+    worst = 0.0
+    for w in np.concatenate((np.linspace(1e-9, 7 * ws, 20001), [0.5 * ws, ws, 2 * ws])):
+        w = float(w)
+        q = w * m.inv_ws  # the plant's own operations, in the same order, with libm's exp
+        level = tc + (ts - tc) * math.exp(-q * q) if w < m.ws_cut else tc
+        want = level + b * w
+        got = lib.egr_plant_stribeck_Nm(m, w)
+        assert lib.egr_plant_stribeck_Nm(m, -w) == -got
+        worst = max(worst, abs(got - want) / math.ulp(want))
+    assert worst <= 2, worst

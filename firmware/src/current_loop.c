@@ -33,9 +33,11 @@ float egrfw_current_loop_step(egrfw_current_loop_t *cl, float i_ref_A, float i_m
     const float vb = egrfw_maxf(vbat_V, cl->cfg.vbat_min_V);  /* NaN vbat -> vbat_min */
     const float i_ref = egrfw_clampf(i_ref_A, -cl->cfg.i_max_A, cl->cfg.i_max_A);
     const float v = egrfw_pi_step_ex(&cl->pi, i_ref - i_meas_A, cl->cfg.ki_V_per_As, -vb, vb);
-    /* times 1/vb, not / vb: the division waits only on the battery voltage,
-     * not on the PI (the 20 kHz loop's critical path); the clamp: 1/vb is rounded */
-    const float duty = egrfw_clampf(v * (1.0f / vb), -1.0f, 1.0f);
+    /* The 20 kHz loop's critical path is i_meas -> duty: times 1/vb, not / vb
+     * (the division waits only on the battery voltage), and from the PI output
+     * before its +-vb limits (one clamp on the path, not two: the same duty,
+     * clamp(v, -vb, vb) / vb = clamp(v / vb, -1, 1)) */
+    const float duty = egrfw_clampf(cl->pi.u_raw * (1.0f / vb), -1.0f, 1.0f);
 
     cl->i_ref_A = i_ref;
     cl->v_cmd_V = v;

@@ -17,19 +17,23 @@ void egrfw_pi_reset(egrfw_pi_t *pi)
 {
     pi->integ = 0.0f;
     pi->u = 0.0f;
+    pi->u_raw = 0.0f;
     pi->saturated = 0u;
 }
 
 float egrfw_pi_step_ex(egrfw_pi_t *pi, float e, float ki, float out_min, float out_max)
 {
     const float p = pi->cfg.kp * e;
+    const float kits = ki * pi->cfg.ts;  /* does not wait for e */
     float integ = pi->integ;
     float u = p + integ;  /* ki == 0: integrator frozen */
 
     if (ki != 0.0f) {
-        const float cand = integ + ki * pi->cfg.ts * e;
+        const float cand = integ + kits * e;
         uint8_t redo = 1u;
-        u = p + cand;
+        /* p + cand as (kp + ki ts) e + integ: two operations after e, not three
+         * (the 20 kHz current loop's critical path) */
+        u = (pi->cfg.kp + kits) * e + integ;
         /* conditional integration: integrate at most up to the saturation
          * edge, never further into saturation (the integrator is not reduced
          * by this rule either) */
@@ -41,15 +45,15 @@ float egrfw_pi_step_ex(egrfw_pi_t *pi, float e, float ki, float out_min, float o
             integ = cand;
             redo = (uint8_t)(cand > out_max || cand < out_min);
         }
-        /* the integrator alone never exceeds the output range; u = p + cand
-         * stands when neither rule changed the integrator (the usual case:
-         * no clamp and no second add on the critical path of the 20 kHz loop) */
+        /* the integrator alone never exceeds the output range; u stands when
+         * neither rule changed the integrator (the usual case) */
         if (redo) {
             integ = egrfw_clampf(integ, out_min, out_max);
             u = p + integ;
         }
         pi->integ = integ;
     }
+    pi->u_raw = u;
     pi->saturated = (uint8_t)((u > out_max) || (u < out_min));
     u = egrfw_clampf(u, out_min, out_max);
     pi->u = u;

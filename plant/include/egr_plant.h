@@ -69,11 +69,13 @@ typedef struct {
     int32_t fast_paths;     /* 1 (default): whole-period stuck and sliding shortcuts; 0: every sub-step */
     double ai, bi;          /* stuck current update: i' = ai i + bi v */
     double ai_period, bi_period; /* the same over a whole period */
+    double bv_period;            /* bi_period * vbat_V: the stuck period's current from the duty */
     double pos_beta, speed_beta; /* per-period first-order lag factors */
     double adc_max, adc_per_pct, pct_per_adc;
     double adc_at_0pct;     /* pos_adc_at_0pct as a double */
     double normal_table[EGR_NORMAL_TABLE_N + 1];
     double normal_slope[EGR_NORMAL_TABLE_N]; /* normal_table[k + 1] - normal_table[k] */
+    double exp2_64[64];                      /* 2^(j/64): the Stribeck curve's inline exp */
 } egr_plant_model_t;
 
 /* Mutable state. */

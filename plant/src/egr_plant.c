@@ -84,9 +84,9 @@ static uint64_t rng_next(uint64_t s[2])
     return r;
 }
 
-static double inv_normal_cdf(double u)
+/* Newton from x (the previous table entry: two or three steps, not ~10 from 0) */
+static double inv_normal_cdf(double u, double x)
 {
-    double x = 0.0;
     for (int it = 0; it < 60; it++) {
         double f = 0.5 * erfc(-x / sqrt(2.0)) - u;
         double d = exp(-0.5 * x * x) / sqrt(2.0 * PI);
@@ -106,7 +106,7 @@ static void build_normal_table(double *t)
         double u = (double)k / n;
         if (k == 0) u = 0.25 / n;
         if (k == n) u = 1.0 - 0.25 / n;
-        t[k] = inv_normal_cdf(u);
+        t[k] = inv_normal_cdf(u, k ? t[k - 1] : 0.0);
     }
     double var = 0.0; /* E[X^2] of uniform mixture on each cell */
     for (int k = 0; k < n; k++) {
@@ -176,12 +176,34 @@ static inline void kin_move(const egr_plant_model_t *m, egr_plant_state_t *s, do
     kin_torques(m, s);
 }
 
+/* exp(x) for x in [-700, 0], inline: a libm call in the flattened loop makes
+ * every live xmm register spill (all are caller-saved). exp(x) = 2^n 2^(j/64) e^r,
+ * |r| <= ln2/128, e^r to degree 5 (truncation 4e-17): within a few ulp of libm. */
+static inline double exp_neg(const egr_plant_model_t *m, double x)
+{
+    const double shift = 0x1.8p52; /* adding it rounds to the nearest integer */
+    const double ln2_hi = 6.93147180369123816490e-01 / 64.0, ln2_lo = 1.90821492927058770002e-10 / 64.0;
+    const double nn = (x * (64.0 / 0.69314718055994530942) + shift) - shift;
+    const double r = (x - nn * ln2_hi) - nn * ln2_lo;
+    const int64_t k = (int64_t)nn; /* <= 0 */
+    const uint64_t j = (uint64_t)k & 63u;
+    const int64_t n = (k - (int64_t)j) / 64;
+    union {
+        uint64_t u;
+        double d;
+    } scale;
+    scale.u = (uint64_t)(n + 1023) << 52;
+    const double r2 = r * r;
+    const double er = (1.0 + r) + r2 * ((0.5 + r * (1.0 / 6.0)) + r2 * (1.0 / 24.0 + r * (1.0 / 120.0)));
+    return m->exp2_64[j] * scale.d * er;
+}
+
 static double stribeck_level(const egr_plant_model_t *m, double w)
 {
     double aw = fabs(w);
     if (aw >= m->ws_cut) return m->p.Tc_Nm;
     double q = w * m->inv_ws;
-    return m->p.Tc_Nm + (m->p.Ts_Nm - m->p.Tc_Nm) * exp(-q * q);
+    return m->p.Tc_Nm + (m->p.Ts_Nm - m->p.Tc_Nm) * exp_neg(m, -q * q);
 }
 
 double egr_plant_stribeck_Nm(const egr_plant_model_t *m, double w)
@@ -283,6 +305,7 @@ int egr_plant_model_init(egr_plant_model_t *m, const egr_plant_params_t *p,
     m->bi = (1.0 - m->ai) / p->R_ohm;
     m->ai_period = exp(-period_s * p->R_ohm / p->L_H);
     m->bi_period = (1.0 - m->ai_period) / p->R_ohm;
+    m->bv_period = m->bi_period * p->vbat_V;
     m->pos_beta = p->pos_lag_s > 0 ? exp(-period_s / p->pos_lag_s) : 0.0;
     m->speed_beta = p->speed_lag_s > 0 ? exp(-period_s / p->speed_lag_s) : 0.0;
     m->adc_max = (double)((1u << p->pos_adc_bits) - 1u);
@@ -290,6 +313,7 @@ int egr_plant_model_init(egr_plant_model_t *m, const egr_plant_params_t *p,
     m->pct_per_adc = 1.0 / m->adc_per_pct;
     m->adc_at_0pct = p->pos_adc_at_0pct;
     build_normal_table(m->normal_table);
+    for (int j = 0; j < 64; j++) m->exp2_64[j] = exp2(j / 64.0);
     for (int k = 0; k < EGR_NORMAL_TABLE_N; k++) m->normal_slope[k] = m->normal_table[k + 1] - m->normal_table[k];
     return EGR_PLANT_OK;
 }
@@ -487,7 +511,9 @@ void egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s, double dut
             s->hold_i_lo = s->theta <= 0.0 ? -INFINITY : (base - s->cap) / k;
             s->hold_tl_Nm = TL_Nm;
         }
-        const double i0 = s->i, i1 = m->ai_period * i0 + m->bi_period * v;
+        /* from the duty, not v: one multiply less on the closed loop's
+         * current -> duty -> current chain */
+        const double i0 = s->i, i1 = m->ai_period * i0 + m->bv_period * duty;
         if (i0 <= s->hold_i_hi && i0 >= s->hold_i_lo && i1 <= s->hold_i_hi && i1 >= s->hold_i_lo) {
             s->i = i1;
             s->t += m->period_s;

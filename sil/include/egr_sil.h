@@ -14,7 +14,11 @@
 
 typedef struct {
     size_t n;                     /* control periods */
-    const double *setpoint_pct;   /* n values, or NULL (mode CURRENT) */
+    /* the setpoint as its changes: setpoint_pct[j] from period setpoint_at[j] on
+     * (setpoint_at increasing, setpoint_at[0] = 0); setpoint_n = 0: none (mode CURRENT) */
+    size_t setpoint_n;
+    const uint32_t *setpoint_at;
+    const double *setpoint_pct;
     const double *current_ref_A;  /* n values for mode CURRENT, or NULL */
     const double *load_Nm;        /* n values, or NULL */
     uint8_t speed_valid;          /* bench speed sensor present */

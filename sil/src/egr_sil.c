@@ -21,11 +21,14 @@ __attribute__((flatten)) int egr_sil_run(const egr_plant_model_t *m, egr_plant_s
     egr_plant_sensors_t sens;
     egrfw_inputs_t fin;
     egrfw_outputs_t fout;
-    double last_sp = -1.0;
     /* the inputs in locals: the loop's stores to the plant and firmware state
      * could alias *in, so the compiler would reload them every period */
     const size_t n = in->n, every = in->record_every ? in->record_every : 1;
     const double *const sp = in->setpoint_pct, *const iref = in->current_ref_A, *const load = in->load_Nm;
+    const uint32_t *const sp_at = in->setpoint_at;
+    const size_t sp_n = in->setpoint_n;
+    /* the next setpoint change: one compare per period, not a load of a per-period array */
+    size_t sp_j = 0, sp_next = sp_n ? sp_at[0] : n;
     const size_t fault_from = in->adc_fault_from;
     const uint16_t fault_value = in->adc_fault_value;
     fin.speed_valid = in->speed_valid;
@@ -40,9 +43,9 @@ __attribute__((flatten)) int egr_sil_run(const egr_plant_model_t *m, egr_plant_s
         fin.pos_adc = (k >= fault_from) ? fault_value : sens.pos_adc;
         fin.current_A = (float)sens.current_meas_A;
         fin.speed_radps = (float)sens.speed_meas_radps;
-        if (sp && sp[k] != last_sp) {
-            last_sp = sp[k];
-            egrfw_ctrl_set_setpoint(c, (float)last_sp);
+        if (k == sp_next) {
+            egrfw_ctrl_set_setpoint(c, (float)sp[sp_j]);
+            sp_next = (++sp_j < sp_n) ? sp_at[sp_j] : n;
         }
         if (iref) egrfw_ctrl_set_current_ref(c, (float)iref[k]);
         egrfw_ctrl_step(c, &fin, &fout);

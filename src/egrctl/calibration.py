@@ -98,9 +98,9 @@ def stribeck_minimum_rpm(valve: Valve) -> tuple[float, float]:
 def from_valve(valve: Valve, points: np.ndarray = TABLE_POINTS) -> Calibration:
     """The calibration a perfect identification would give: the plant's own values."""
     from ._native import lib
-    from .plant import c_model
+    from .plant import geometry_model
 
-    m = c_model(valve)
+    m = geometry_model(valve)
     kt = valve.params["kt_Nm_per_A"]
     th = [lib.egr_plant_theta_from_pct(m, float(x)) for x in points]
     el = np.array([lib.egr_plant_spring_elastic_Nm(m, t) for t in th]) / kt

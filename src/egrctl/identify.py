@@ -39,7 +39,7 @@ import numpy as np
 from ._native import ffi, lib
 from .calibration import TABLE_POINTS, Calibration
 from .errors import EgrctlError
-from .plant import PERIOD_S, c_model, c_state
+from .plant import PERIOD_S, c_model, c_state, geometry_model
 from .valve import Valve
 
 RPM = math.pi / 30.0
@@ -376,7 +376,7 @@ def _check_speed_unit(log: dict[str, np.ndarray], valve: Valve, source: str) -> 
     this kind shifts it by well under the factor 3 allowed, a wrong unit by 6 (deg/s), 9.55
     (rad/s), 60 (rev/s) or the gear ratio (load-side speed).
     """
-    m = c_model(valve)
+    m = geometry_model(valve)
     grid = np.linspace(0.0, 100.0, 1001)
     theta_of = np.array([lib.egr_plant_theta_from_pct(m, float(x)) for x in grid])
     t = log["time_s"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -53,6 +54,18 @@ def c_model(valve: Valve, substeps: int = 4, period_s: float = PERIOD_S) -> Any:
     if lib.egr_plant_model_init(m, c_params(valve), period_s, int(substeps)) != lib.EGR_PLANT_OK:
         raise EgrctlError(f"{valve.source}: the plant rejected the valve parameters")
     return m
+
+
+@functools.lru_cache(maxsize=64)
+def _cached_model(key: tuple[tuple[str, float], ...], friction_model: str, name: str, source: str) -> Any:
+    return c_model(Valve(name, dict(key), friction_model, source))
+
+
+def geometry_model(valve: Valve) -> Any:
+    """A model for reading the valve's kinematics, spring and friction functions only, shared
+    between calls (tuning, calibration and the sweep ask for it several times per run, and a
+    model's set-up is ~0.1 ms). Never step it or change its fields: c_model gives a fresh one."""
+    return _cached_model(tuple(sorted(valve.params.items())), valve.friction_model, valve.name, valve.source)
 
 
 def c_state(model: Any, position_pct: float, seed: int) -> Any:
@@ -256,7 +269,7 @@ def breakaway(ramp: dict[str, np.ndarray], valve: Valve) -> dict[str, float]:
         )
     seg = ramp["current_A"][: k0 + 1] * sign
     kp = int(np.argmax(seg))
-    model = c_model(valve)
+    model = geometry_model(valve)
     spring_A = lib.egr_plant_spring_elastic_Nm(model, ramp["theta_rad"][kp]) / p["kt_Nm_per_A"]
     peak = float(ramp["current_A"][kp])
     return {
@@ -277,7 +290,7 @@ def opening_breakaway_Nm(model: Any, pct: float) -> float:
 def derived(valve: Valve) -> dict[str, Any]:
     """What a valve file implies: the figures `egrctl valve show` prints."""
     p = valve.params
-    m = c_model(valve)
+    m = geometry_model(valve)
     kt = p["kt_Nm_per_A"]
     a_eq = 1.0 / kt
 

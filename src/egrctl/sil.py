@@ -194,7 +194,13 @@ def simulate(
             raise EgrctlError("load torque contains NaN or infinite values")
     inp = ffi.new("egr_sil_input_t *")
     inp.n = n
-    inp.setpoint_pct = ptr(sp)
+    # the setpoint as its changes (a NaN differs from itself: given again every period, as before)
+    at = np.concatenate(([0], np.flatnonzero(sp[1:] != sp[:-1]) + 1)).astype(np.uint32)
+    sp_val = np.ascontiguousarray(sp[at])
+    keep.append(at)
+    inp.setpoint_n = at.size
+    inp.setpoint_at = ffi.cast("uint32_t *", ffi.from_buffer(at))
+    inp.setpoint_pct = ptr(sp_val)
     inp.current_ref_A = ptr(cur)
     inp.load_Nm = ptr(load)
     inp.speed_valid = 1

@@ -183,10 +183,10 @@ def breakaway_margin_Nm(valve: Valve, levels: tuple[float, ...] = STAIRCASE) -> 
     there can still pass. Over opening_move_starts() it is not can_start_every_move: a move the
     staircase requires cannot start, so the variant cannot pass.
     """
-    from .plant import c_model, opening_breakaway_Nm
+    from .plant import geometry_model, opening_breakaway_Nm
 
     p = valve.params
-    m = c_model(valve)
+    m = geometry_model(valve)
     return max(opening_breakaway_Nm(m, x) for x in levels) - p["i_max_A"] * p["kt_Nm_per_A"]
 
 

@@ -128,10 +128,10 @@ def firmware_config(
 
 def kinematic_gain(valve: Valve, points: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """d(position %)/d(motor angle) vs position, relative to its maximum (crank geometry only)."""
-    from .plant import c_model
+    from .plant import geometry_model
 
     x = np.linspace(0.0, 100.0, 11) if points is None else np.asarray(points, dtype=float)
-    m = c_model(valve)
+    m = geometry_model(valve)
     th = np.array([lib.egr_plant_theta_from_pct(m, float(v)) for v in x])
     g = np.gradient(x, th)
     return x, g / np.max(g)
@@ -154,10 +154,10 @@ def precision_inertia_A(valve: Valve) -> float:
 
 def _max_crank_gain(valve: Valve) -> float:
     """max d(position %)/d(motor angle), %/rad."""
-    from .plant import c_model
+    from .plant import geometry_model
 
     x = np.linspace(0.0, 100.0, 101)
-    m = c_model(valve)
+    m = geometry_model(valve)
     th = np.array([lib.egr_plant_theta_from_pct(m, float(v)) for v in x])
     return float(np.max(np.gradient(x, th)))
 

@@ -23,6 +23,7 @@ typedef struct {
     egrfw_pi_cfg_t cfg;  /* copy of the configuration */
     float integ;         /* integrator state (output units) */
     float u;             /* last output */
+    float u_raw;         /* last output before the limits */
     uint8_t saturated;   /* 1 if the last output was clamped */
 } egrfw_pi_t;
 
