@@ -269,3 +269,15 @@ def test_stribeck_curve_is_the_exponential_to_rounding(valve):
         assert lib.egr_plant_stribeck_Nm(m, -w) == -got
         worst = max(worst, abs(got - want) / math.ulp(want))
     assert worst <= 2, worst
+
+
+def test_geometry_models_are_shared_per_parameter_set(valve):
+    from egrctl.plant import geometry_model
+
+    a, b = geometry_model(valve), geometry_model(valve.with_params())
+    assert a is b  # equal parameters: one set-up
+    other = geometry_model(valve.with_params(spring_preload_mm=valve.params["spring_preload_mm"] * 1.1))
+    assert other is not a
+    th = lib.egr_plant_theta_from_pct(a, 50.0)
+    assert lib.egr_plant_spring_elastic_Nm(other, th) > lib.egr_plant_spring_elastic_Nm(a, th)
+    assert c_model(valve) is not c_model(valve)  # models to step are always fresh
