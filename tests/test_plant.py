@@ -252,23 +252,28 @@ def test_friction_record_at_an_end_stop_is_the_static_reaction(valve, friction_m
 
 
 def test_stribeck_curve_is_the_exponential_to_rounding(valve):
-    """The plant's inline exp (egr_plant.c: exp_neg) gives the Stribeck curve
-    Tc + (Ts - Tc) exp(-(w/ws)^2) + B w as libm's exp does, to an ulp or two,
-    over the whole Stribeck region; beyond its cut the level is Tc."""
-    p = valve.params
-    m = c_model(valve)
-    tc, ts, b = p["Tc_Nm"], p["Ts_Nm"], p["B_Nm_s_per_rad"]
-    ws = m.ws_radps
+    """The plant's inline exp (egr_plant.c: exp_neg) against libm's, over the whole Stribeck
+    region: with Tc = B = 0 and Ts = 1 the curve is the exp term alone, so the error shows
+    in ulps of exp(-(w/ws)^2) itself; beyond the cut at 6.1 ws the level is Tc."""
+    bare = valve.with_params(Tc_Nm=0.0, B_Nm_s_per_rad=0.0, Ts_Nm=1.0)
+    m = c_model(bare)
     worst = 0.0
-    for w in np.concatenate((np.linspace(1e-9, 7 * ws, 20001), [0.5 * ws, ws, 2 * ws])):
+    for w in np.concatenate((np.linspace(1e-9, m.ws_cut * (1 - 1e-12), 50001), [0.5, 1.0, 2.0])):
         w = float(w)
-        q = w * m.inv_ws  # the plant's own operations, in the same order, with libm's exp
-        level = tc + (ts - tc) * math.exp(-q * q) if w < m.ws_cut else tc
-        want = level + b * w
+        q = w * m.inv_ws  # the plant's own operations, with libm's exp
+        want = math.exp(-q * q)
         got = lib.egr_plant_stribeck_Nm(m, w)
         assert lib.egr_plant_stribeck_Nm(m, -w) == -got
         worst = max(worst, abs(got - want) / math.ulp(want))
-    assert worst <= 2, worst
+    assert worst <= 3, worst
+    assert lib.egr_plant_stribeck_Nm(m, m.ws_cut) == 0.0  # Tc = 0 beyond the cut
+    # the default valve: the same curve with its Tc and B
+    d = c_model(valve)
+    p = valve.params
+    w = 0.7 * d.ws_radps
+    q = w * d.inv_ws
+    want = p["Tc_Nm"] + (p["Ts_Nm"] - p["Tc_Nm"]) * math.exp(-q * q) + p["B_Nm_s_per_rad"] * w
+    assert lib.egr_plant_stribeck_Nm(d, w) == pytest.approx(want, rel=1e-15)
 
 
 def test_geometry_models_are_shared_per_parameter_set(valve):
@@ -280,4 +285,6 @@ def test_geometry_models_are_shared_per_parameter_set(valve):
     assert other is not a
     th = lib.egr_plant_theta_from_pct(a, 50.0)
     assert lib.egr_plant_spring_elastic_Nm(other, th) > lib.egr_plant_spring_elastic_Nm(a, th)
-    assert c_model(valve) is not c_model(valve)  # models to step are always fresh
+    lugre = valve.with_params()
+    lugre.friction_model = "lugre"
+    assert geometry_model(lugre) is not a and geometry_model(lugre).p.friction_model == lib.EGR_FRICTION_LUGRE

@@ -8,7 +8,7 @@ import pytest
 
 from cli_runner import egrctl as run_cli
 from egrctl import EgrctlError
-from egrctl.sensitivity import pass_rate_by_quarter, spread, strongest
+from egrctl.sensitivity import chi2_p_value, pass_rate_by_quarter, strongest
 from egrctl.sweep import (
     DEFINITIONS,
     breakaway_margin_Nm,
@@ -75,16 +75,18 @@ def test_shipped_tolerances_cover_the_issue_ranges():
 def test_normal_draws_stay_in_range_and_gather_in_the_middle():
     nom = default_valve()
     tol = load_tolerances(TOL, nom)
-    u = draw_variants(nom, tol, 2000, 5)
-    g = draw_variants(nom, tol, 2000, 5, "normal")
+    u = draw_variants(nom, tol, 20000, 5)
+    g = draw_variants(nom, tol, 20000, 5, "normal")
+    # +-3 sigma range truncated at 3 sigma: std = 0.98658 sigma, sigma = half / 3 (scipy.stats.truncnorm);
+    # uniform: half / sqrt(3). 20000 draws: the std is known to ~0.5 %
     for k, (lo, hi) in tol.items():
         x = np.array([p[k] for p in g])
         assert lo <= x.min() and x.max() <= hi
         mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
-        # +-3 sigma range: sigma = half / 3, truncated at 3 sigma; uniform: half / sqrt(3)
-        assert np.std(x) == pytest.approx(half / 3, rel=0.08)
-        assert np.std([p[k] for p in u]) == pytest.approx(half / np.sqrt(3), rel=0.08)
-        assert abs(np.mean(x) - mid) < 0.05 * half
+        assert np.std(x) == pytest.approx(0.98658 * half / 3, rel=0.02)
+        assert np.std([p[k] for p in u]) == pytest.approx(half / np.sqrt(3), rel=0.02)
+        assert abs(np.mean(x) - mid) < 0.02 * half
+        assert np.mean(np.abs(x - mid) > 2 * half / 3) == pytest.approx(0.0455 - 0.0027, abs=0.006)  # beyond 2 sigma
     with pytest.raises(EgrctlError, match="distribution must be one of uniform, normal"):
         draw_variants(nom, tol, 1, 0, "lognormal")
 
@@ -146,14 +148,13 @@ def test_pass_rate_per_quarter_of_each_tolerance(mini):
     variants = json.loads((out / "variants.json").read_text())
     assert set(byq) == set(variants[0]["params"]) == set(load_tolerances(TOL, default_valve()))
     for row in byq.values():
-        # quarters of 12 variants: 3 each, ordered by the drawn value
+        assert row["n"] == [3, 3, 3, 3]  # 12 distinct draws, ordered by the drawn value
         for a, b in zip(row["range"], row["range"][1:], strict=False):
-            assert a[0] <= a[1] <= b[0] <= b[1]
+            assert a[0] <= a[1] < b[0] <= b[1]
         for c, summ in s["summary"].items():
-            assert len(row[c]) == 4
             assert sum(row[c]) / 4 == pytest.approx(summ["pass_rate"])  # equal groups: the mean is the rate
-    if s["summary"]["precision"]["pass_rate"] < 1.0:
-        assert "most sensitive to" in r.stdout
+            assert row["p_value"][c] is None  # 3 per quarter: too few to test, nothing ranked
+    assert "chi-square" not in r.stdout
 
 
 def _fake(params, passed):
@@ -161,18 +162,59 @@ def _fake(params, passed):
 
 
 def test_quarters_name_the_tolerance_that_decides():
-    # pass only when a > 0.5; b is unrelated (each of its quarters: one pass, one fail)
-    rs = [_fake({"a": a, "b": b}, a > 0.5) for a, b in zip(np.linspace(0, 1, 8), [1, 3, 5, 7, 2, 4, 6, 8], strict=True)]
+    a = np.linspace(0, 1, 80)
+    passed = a > 0.5
+    # b: unrelated (every quarter half pass, half fail); c: does not vary
+    b = np.where(passed, np.arange(80) % 40 * 2 + 1, np.arange(80) % 40 * 2)
+    rs = [_fake({"a": x, "b": float(y), "c": 1.0}, bool(ok)) for x, y, ok in zip(a, b, passed, strict=True)]
     byq = pass_rate_by_quarter(rs, ("x",))
-    assert byq["a"]["x"] == [0.0, 0.0, 1.0, 1.0]
-    assert byq["a"]["range"][0] == [0.0, pytest.approx(1 / 7)]
-    assert byq["b"]["x"] == [0.5] * 4
-    assert spread(byq["a"], "x") == 1.0 and spread(byq["b"], "x") == 0.0
-    assert strongest(byq, "x") == ["a 0 % (0..0.143) -> 100 % (0.857..1)"]  # b: flat, not listed
-    # fewer variants than quarters: empty quarters are None, and no ranking from them
-    few = pass_rate_by_quarter(rs[:2], ("x",))
-    assert few["a"]["x"].count(None) == 2
-    assert strongest(few, "x") == []
+    assert byq["a"]["x"] == [0.0, 0.0, 1.0, 1.0] and byq["a"]["n"] == [20] * 4
+    assert byq["a"]["p_value"]["x"] < 1e-12
+    assert byq["b"]["x"] == [0.5] * 4 and byq["b"]["p_value"]["x"] == pytest.approx(1.0)
+    assert byq["c"]["n"].count(80) == 1 and byq["c"]["p_value"]["x"] is None  # one quarter, never ranked
+    # X^2 = 80 (complete separation): p = erfc(sqrt(40)) + sqrt(160/pi) exp(-40) = 3.0e-17
+    assert strongest(byq, "x") == ["a: 0/0/100/100 % from 0..0.241 to 0.759..1 (p = 3e-17)"]
+
+
+def test_chi_square_p_value_matches_the_textbook_case():
+    # 2 x 4 table, pass counts 10, 15, 20, 25 of 40 each: X^2 = 12.698, df 3, p = 0.0053363
+    # (scipy.stats.chi2_contingency(..., correction=False))
+    passed = np.concatenate([np.arange(40) < k for k in (10, 15, 20, 25)])
+    group = np.repeat(np.arange(4), 40)
+    assert chi2_p_value(passed, group) == pytest.approx(0.0053363, rel=1e-4)
+    assert chi2_p_value(passed[:36], group[:36]) is None  # a quarter below MIN_PER_QUARTER
+    assert chi2_p_value(np.ones(160, bool), group) == 1.0
+
+
+def test_normal_sweep_end_to_end(tmp_path):
+    out = tmp_path / "o"
+    r = run_cli(
+        "sweep",
+        "--tolerances",
+        str(TOL),
+        "--controllers",
+        "precision",
+        "--n",
+        "40",
+        "--seed",
+        "4",
+        "--out",
+        str(out),
+        "--jobs",
+        "2",
+        "--quiet",
+        "--distribution",
+        "normal",
+    )
+    assert r.returncode == 0, r.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["distribution"] == "normal"
+    byq = s["summary_by_quarter"]
+    assert all(row["n"] == [10] * 4 for row in byq.values())
+    sig = sorted((row["p_value"]["precision"], k) for k, row in byq.items())
+    for p, k in sig[:3]:
+        assert (f"{k}: " in r.stdout) == (p < 0.05)
+    assert (out / "sensitivity.png").stat().st_size > 1000
 
 
 def test_breakaway_at_the_holds_and_at_the_move_starts():

@@ -35,9 +35,11 @@ float egrfw_current_loop_step(egrfw_current_loop_t *cl, float i_ref_A, float i_m
     const float v = egrfw_pi_step_ex(&cl->pi, i_ref - i_meas_A, cl->cfg.ki_V_per_As, -vb, vb);
     /* The 20 kHz loop's critical path is i_meas -> duty: times 1/vb, not / vb
      * (the division waits only on the battery voltage), and from the PI output
-     * before its +-vb limits (one clamp on the path, not two: the same duty,
-     * clamp(v, -vb, vb) / vb = clamp(v / vb, -1, 1)) */
-    const float duty = egrfw_clampf(cl->pi.u_raw * (1.0f / vb), -1.0f, 1.0f);
+     * before its +-vb limits with selects at them, not a second clamp; at the
+     * limits the duty is exactly +-1 (vb * (1/vb) rounds below 1 for some vb),
+     * inside them within an ulp of v / vb */
+    const float u = cl->pi.u_raw;
+    const float duty = (u >= vb) ? 1.0f : ((u <= -vb) ? -1.0f : u * (1.0f / vb));
 
     cl->i_ref_A = i_ref;
     cl->v_cmd_V = v;

@@ -76,12 +76,44 @@ static void test_cl_duty_and_voltage_limits(void **state)
     assert_true(d <= 1.0f && d >= -1.0f);
 }
 
+/* At the voltage limit the duty is exactly +-1 for every battery voltage, also
+ * where vb * (1/vb) rounds below 1 in float (9.035 V is one of those). */
+static void test_cl_full_duty_at_the_limit(void **state)
+{
+    egrfw_current_loop_t a;
+    egrfw_current_loop_cfg_t c = cfg_default();
+    float vb;
+    int k;
+    (void)state;
+    assert_true(9.035f * (1.0f / 9.035f) < 1.0f);
+    assert_int_equal(egrfw_current_loop_init(&a, &c), EGRFW_OK);
+    for (vb = 9.0f; vb <= 16.0f; vb += 0.005f) {
+        float d = 0.0f;
+        egrfw_current_loop_reset(&a);
+        for (k = 0; k < 400; k++) { /* the integrator winds up to the limit */
+            d = egrfw_current_loop_step(&a, 20.0f, 0.0f, vb);
+        }
+        assert_true(d == 1.0f && a.v_cmd_V == vb);
+        for (k = 0; k < 800; k++) {
+            d = egrfw_current_loop_step(&a, -20.0f, 0.0f, vb);
+        }
+        assert_true(d == -1.0f && a.v_cmd_V == -vb);
+    }
+    /* inside the limits: v / vb to an ulp */
+    egrfw_current_loop_reset(&a);
+    {
+        const float d = egrfw_current_loop_step(&a, 1.0f, 0.0f, 9.035f);
+        ASSERT_NEAR(d, a.v_cmd_V / 9.035f, 2e-7f * a.v_cmd_V / 9.035f);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_cl_vbat_compensation),
         cmocka_unit_test(test_cl_current_limit),
         cmocka_unit_test(test_cl_duty_and_voltage_limits),
+        cmocka_unit_test(test_cl_full_duty_at_the_limit),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -176,9 +176,10 @@ static inline void kin_move(const egr_plant_model_t *m, egr_plant_state_t *s, do
     kin_torques(m, s);
 }
 
-/* exp(x) for x in [-700, 0], inline: a libm call in the flattened loop makes
- * every live xmm register spill (all are caller-saved). exp(x) = 2^n 2^(j/64) e^r,
- * |r| <= ln2/128, e^r to degree 5 (truncation 4e-17): within a few ulp of libm. */
+/* exp(x) for x in [-708, 0] (the Stribeck curve uses (-37.3, 0]), inline: a libm
+ * call in the flattened loop makes every live xmm register spill (all are
+ * caller-saved). exp(x) = 2^n 2^(j/64) e^r, |r| <= ln2/128, e^r to degree 5
+ * (truncation 4e-17): within 3 ulp of libm (tests/test_plant.py). */
 static inline double exp_neg(const egr_plant_model_t *m, double x)
 {
     const double shift = 0x1.8p52; /* adding it rounds to the nearest integer */
@@ -201,7 +202,7 @@ static inline double exp_neg(const egr_plant_model_t *m, double x)
 static double stribeck_level(const egr_plant_model_t *m, double w)
 {
     double aw = fabs(w);
-    if (aw >= m->ws_cut) return m->p.Tc_Nm;
+    if (!(aw < m->ws_cut)) return m->p.Tc_Nm; /* also NaN: exp_neg's int conversion needs a number */
     double q = w * m->inv_ws;
     return m->p.Tc_Nm + (m->p.Ts_Nm - m->p.Tc_Nm) * exp_neg(m, -q * q);
 }

@@ -40,6 +40,7 @@ typedef struct {
     double *ki_eff;
 } egr_sil_record_t;
 
+/* Returns 0, or -1 (nothing run) if setpoint_n > 0 without setpoint_at and setpoint_pct. */
 int egr_sil_run(const egr_plant_model_t *m, egr_plant_state_t *s, egrfw_ctrl_t *c,
                 const egr_sil_input_t *in, const egr_plant_record_t *prec,
                 const egr_sil_record_t *frec);

@@ -92,7 +92,7 @@ Exit status: 0 if every hold of every controller passes (PASS), 1 if any hold
 fails (FAIL), 2 for bad input."""
 
 
-FILES = ("summary.json", "variants.json", "distributions.png", "sensitivity.png")
+SWEEP_FILES = ("summary.json", "variants.json", "distributions.png", "sensitivity.png")
 SCHEDULER_RE = re.compile(r"^(tcp|tls|inproc|ucx)://[^\s:/]+(:\d+)?$|^[^\s:/]+:\d+$")
 
 
@@ -115,7 +115,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     jobs = args.jobs if args.jobs is not None else max(1, min(os.cpu_count() or 1, args.n))
     with OutputFiles() as files:
         files.folder(out)  # fail before the run, not after it
-        paths = {name: files.path(out / name) for name in FILES}
+        paths = {name: files.path(out / name) for name in SWEEP_FILES}
         res = run_sweep(
             valve,
             tol,
@@ -140,7 +140,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         )
         lines = strongest(res["summary_by_quarter"], c)
         if lines:
-            print(f"{'':>13}  most sensitive to (pass rate, lowest -> highest quarter of the drawn values):")
+            print(f"{'':>13}  pass rate by quarter of the drawn value, where it differs (chi-square p < 0.05):")
             for line in lines:
                 print(f"{'':>13}    {line}")
     if args.calibration_mode == "b":
@@ -150,7 +150,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             if failed
             else f"identified all {args.n} variants"
         )
-    print(f"-> {out / FILES[0]}, {', '.join(FILES[1:])}")
+    print(f"-> {out / SWEEP_FILES[0]}, {', '.join(SWEEP_FILES[1:])}")
     return 0
 
 
@@ -186,7 +186,7 @@ def register(sub: Any) -> None:
     )
     w.add_argument("--n", type=_positive_int, required=True, help="number of variants")
     w.add_argument("--seed", type=seed_int, default=0, help="seed of the variant draw and the sensor noise (0)")
-    w.add_argument("--out", required=True, help=f"output folder ({', '.join(FILES)})")
+    w.add_argument("--out", required=True, help=f"output folder ({', '.join(SWEEP_FILES)})")
     w.add_argument("--jobs", type=_positive_int, default=None, help="worker processes (default: CPU count)")
     w.add_argument(
         "--scheduler", default=None, help="Dask scheduler address (tcp://host:8786) instead of the local pool"

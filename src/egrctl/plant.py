@@ -62,9 +62,10 @@ def _cached_model(key: tuple[tuple[str, float], ...], friction_model: str, name:
 
 
 def geometry_model(valve: Valve) -> Any:
-    """A model for reading the valve's kinematics, spring and friction functions only, shared
-    between calls (tuning, calibration and the sweep ask for it several times per run, and a
-    model's set-up is ~0.1 ms). Never step it or change its fields: c_model gives a fresh one."""
+    """A model shared between calls for reading the valve's kinematics, spring and friction
+    functions (tuning, calibration and the sweep ask for it several times per run, and a
+    model's set-up is ~0.1 ms). Never write its fields (e.g. fast_paths): every later user
+    would see the change. c_model gives a model of one's own."""
     return _cached_model(tuple(sorted(valve.params.items())), valve.friction_model, valve.name, valve.source)
 
 

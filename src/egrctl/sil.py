@@ -194,8 +194,10 @@ def simulate(
             raise EgrctlError("load torque contains NaN or infinite values")
     inp = ffi.new("egr_sil_input_t *")
     inp.n = n
-    # the setpoint as its changes (a NaN differs from itself: given again every period, as before)
-    at = np.concatenate(([0], np.flatnonzero(sp[1:] != sp[:-1]) + 1)).astype(np.uint32)
+    # the setpoint as its changes (period indices fit uint32: runs are at most 3600 s)
+    at = np.concatenate(([0], np.flatnonzero(sp[1:] != sp[:-1]) + 1))
+    assert n <= np.iinfo(np.uint32).max
+    at = at.astype(np.uint32)
     sp_val = np.ascontiguousarray(sp[at])
     keep.append(at)
     inp.setpoint_n = at.size
@@ -208,7 +210,8 @@ def simulate(
     inp.adc_fault_value = int(adc_fault_value)
     inp.record_every = int(record_every)
     wall0 = time.perf_counter()
-    lib.egr_sil_run(model, state, ctrl, inp, rec.c, frec)
+    if lib.egr_sil_run(model, state, ctrl, inp, rec.c, frec) != 0:
+        raise EgrctlError("the SIL run rejected its inputs")  # a bug in egrctl, not in the user's input
     wall = time.perf_counter() - wall0
     arrays.update(fw)
     t = arrays["t"]

@@ -1,6 +1,8 @@
 /* egrfw/pi.h - generic PI controller with anti-windup.
  *
- * u = kp*e + I,  I += ki*ts*e  (forward Euler).
+ * u = kp*e + I,  I += ki*ts*e  (forward Euler; u uses the advanced I, computed
+ * as (kp + ki*ts)*e + I_previous: equal up to float rounding, one operation
+ * shorter on the current loop's critical path).
  * Anti-windup: conditional integration (no integration while the output is
  * saturated and the error drives further into saturation) plus clamping of the
  * integrator to the output limits. With ki == 0 the integrator is frozen.
