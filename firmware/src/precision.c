@@ -37,7 +37,7 @@ int egrfw_precision_init(egrfw_precision_t *p, const egrfw_precision_cfg_t *cfg)
         !egrfw_is_nonneg(cfg->brk_open_A) || !egrfw_is_nonneg(cfg->brk_close_A) || cfg->pulse_ticks < 1u ||
         cfg->pulse_ticks > 30u || cfg->settle_ticks < 1u || cfg->pulse_w_max < cfg->pulse_ticks ||
         cfg->pulse_w_max > 127u || !egrfw_is_nonneg(cfg->R_ohm) ||
-        !egrfw_is_pos(cfg->pulse_k_init)) {
+        !egrfw_is_pos(cfg->pulse_k_init) || !egrfw_is_nonneg(cfg->emf_filt) || cfg->emf_filt > 1.0f) {
         return EGRFW_ERR_PARAM;
     }
     if (egrfw_table_check(&cfg->ff_open) != EGRFW_OK || egrfw_table_check(&cfg->ff_close) != EGRFW_OK ||
@@ -70,6 +70,9 @@ void egrfw_precision_reset(egrfw_precision_t *p)
     p->pulse_e0 = 0.0f;
     p->pulse_duty = 0.0f;
     p->ff_A = 0.0f;
+    p->emf_V = 0.0f;
+    p->i_prev = 0.0f;
+    p->emf_on = 0u;
     p->i_ref = 0.0f;
     p->pulses = 0u;
     p->misses = 0u;
@@ -178,6 +181,7 @@ float egrfw_precision_step(egrfw_precision_t *p, float ref_pct, float pos_pct)
     if (ref_pct != p->ref_last) {
         p->ref_last = ref_pct;
         p->pulse_pending = 0u;
+        p->emf_on = 0u;
         if (p->fast_count == 0u) {
             p->phase = (ae > c->e_move_pct) ? EGRFW_PREC_MOVE : EGRFW_PREC_SETTLE;
         }
@@ -240,8 +244,13 @@ float egrfw_precision_step(egrfw_precision_t *p, float ref_pct, float pos_pct)
         }
         p->ff_A = ff;
         i = ff + u;
+        /* back-EMF feed-forward (egrfw_precision_emf) only while accelerating at the current
+         * limit: the 500 Hz current PI alone lags the rising EMF by ~6 A there. Braking and the
+         * other phases keep the plain PI (with it there the approach, tuned on it, limit-cycles) */
+        p->emf_on = (i * s >= c->i_max_A && c->emf_filt > 0.0f) ? (uint8_t)(p->emf_on ? p->emf_on : 3u) : 0u;
         if (ae < c->e_move_pct && egrfw_absf(p->v_hat) * c->lag_s < c->hold_band_pct) {
             p->brk_bump_A = 0.0f;
+            p->emf_on = 0u;
             p->phase = EGRFW_PREC_SETTLE;  /* still kept: a valve already stopped is judged sooner */
             i = egrfw_prec_elastic(p, pos_pct);
             p->ff_A = i;
@@ -339,4 +348,23 @@ uint8_t egrfw_precision_fast(egrfw_precision_t *p, float vbat_V, float *duty)
     p->fast_count--;
     *duty = d;
     return 1u;
+}
+
+float egrfw_precision_emf(egrfw_precision_t *p, float i_meas_A, float v_applied_V)
+{
+    const egrfw_precision_cfg_t *c = &p->cfg;
+    /* over the last tick: v = R (i0 + i1)/2 + L (i1 - i0)/T + emf */
+    const float e = v_applied_V - c->R_ohm * 0.5f * (i_meas_A + p->i_prev) -
+                    c->L_H * (i_meas_A - p->i_prev) / c->fast_ts_s;
+    float d = 0.0f;
+    if (p->emf_on > 1u) {
+        /* first tick of this acceleration (3): no previous current yet; second (2): start */
+        p->emf_V = e;
+        p->emf_on--;
+    } else {
+        d = c->emf_filt * (e - p->emf_V);
+        p->emf_V += d;
+    }
+    p->i_prev = i_meas_A;
+    return d;
 }

@@ -171,6 +171,43 @@ static void test_settle_damps_and_decides_early(void **state)
     assert_true(k <= (int)c.settle_ticks / 2 + 2);  /* the full wait would take settle_ticks + 2 */
 }
 
+/* Back-EMF observer: on only while MOVE accelerates at the current limit; on an exact
+ * R-L-EMF circuit its increments add up to the EMF change (the current PI's feed-forward). */
+static void test_emf_observer(void **state)
+{
+    egrfw_precision_t p;
+    egrfw_precision_cfg_t c = cfg_default();
+    float i = 0.0f;
+    float v = 12.0f;
+    float emf = 0.0f;
+    float sum = 0.0f;
+    int k;
+    (void)state;
+    c.brk_open_A = 25.0f;  /* preload beyond the limit: the reference saturates at once */
+    assert_int_equal(egrfw_precision_init(&p, &c), EGRFW_OK);
+    (void)egrfw_precision_step(&p, 0.0f, 0.0f);
+    assert_int_equal(p.emf_on, 0u);
+    for (k = 0; k < 3; k++) {
+        (void)egrfw_precision_step(&p, 50.0f, 0.0f);
+    }
+    assert_int_equal(p.phase, EGRFW_PREC_MOVE);
+    assert_true(p.emf_on > 0u);
+    for (k = 0; k < 400; k++) {
+        /* exact discrete circuit for the observer's equation, EMF ramping 0 -> 8 V, then constant */
+        const float lt = c.L_H / c.fast_ts_s;
+        const float i1 = (v - emf + i * (lt - 0.5f * c.R_ohm)) / (lt + 0.5f * c.R_ohm);
+        sum += egrfw_precision_emf(&p, i1, v);
+        i = i1;
+        if (emf < 8.0f) {
+            emf += 0.04f;
+        }
+    }
+    assert_true(p.emf_V > emf - 0.2f && p.emf_V < emf + 0.2f);
+    assert_true(sum > emf - 0.3f && sum < emf + 0.2f);  /* started at ~0 V on its second tick */
+    (void)egrfw_precision_step(&p, 0.5f, 0.0f);  /* set-point change to inside e_move: off */
+    assert_int_equal(p.emf_on, 0u);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -179,6 +216,7 @@ int main(void)
         cmocka_unit_test(test_hold_is_feedforward_only),
         cmocka_unit_test(test_pulse_and_adaptation),
         cmocka_unit_test(test_settle_damps_and_decides_early),
+        cmocka_unit_test(test_emf_observer),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -18,6 +18,11 @@
  *          it stays stuck; the preload is dropped as soon as the position
  *          counts move, and the breakaway that worked is learned per direction
  *          (online adaptation as the valve ages or warms).
+          While the reference sits at the current limit towards the target (accelerating),
+          a back-EMF observer runs at 20 kHz (egrfw_precision_emf: emf = duty*vbat - R i -
+          L di/dt, filtered by emf_filt per tick) and ctrl.c adds its increments to the
+          current PI's integrator: the 500 Hz PI alone lags the rising EMF by ~6 A there.
+          Nowhere else (braking with it made the approach, tuned without it, limit-cycle).
  *          Speed estimate: filtered two-sample difference of the measured
  *          position; the sensor lag is compensated, x_est = y + lag*v_hat
  *          (exact for a first-order lag; lag_s is set to the slow end of the production
@@ -61,6 +66,7 @@ typedef struct {
     float i_max_A;               /* 20 A */
     float L_H;                   /* armature inductance (pulse duty scaling), 1e-4 H */
     float R_ohm;                 /* armature resistance (pulse duty: R*i of the planned current), 0.1 ohm */
+    float emf_filt;              /* back-EMF observer filter coefficient per fast tick, (0, 1]; 0: off */
     float pulse_k_init;          /* initial pulse displacement model k: moved % = k * width^2 (fast ticks) */
     float lag_s;                 /* position sensor lag, 1e-3 s */
     float brk_open_A;            /* breakaway above the elastic spring, opening, A-eq */
@@ -112,6 +118,8 @@ typedef struct {
     float pulse_amp;             /* peak current of the running pulse above the feed-forward, A */
     float pulse_k[2];            /* adapted displacement model per direction, % per tick^2 */
     float ff_A;                  /* feed-forward of the last step, A */
+    float emf_V;                 /* back-EMF observed from the electrical equation, V */
+    float i_prev;                /* measured current of the last fast tick, A */
     float i_ref;                 /* current reference of the last step, A */
     uint32_t pulses;             /* pulses fired since reset */
     uint16_t still;              /* consecutive samples with unchanged counts */
@@ -125,6 +133,7 @@ typedef struct {
     uint8_t misses;              /* consecutive pulses that did not move (faster adaptation) */
     uint8_t pulse_ticks;         /* half-width of the running pulse */
     uint8_t pulse_sat;           /* 1 if the running pulse hit |duty| = 1 */
+    uint8_t emf_on;              /* EMF observer running (3, 2: its first ticks), see egrfw_precision_emf */
 } egrfw_precision_t;
 
 int egrfw_precision_init(egrfw_precision_t *p, const egrfw_precision_cfg_t *cfg);
@@ -134,5 +143,10 @@ float egrfw_precision_step(egrfw_precision_t *p, float ref_pct, float pos_pct);
 /* Pulse sequencer, every fast tick. Returns 1 and writes *duty while a pulse
  * runs (the current loop is bypassed), 0 otherwise. */
 uint8_t egrfw_precision_fast(egrfw_precision_t *p, float vbat_V, float *duty);
+/* Back-EMF observer, every fast tick before the current loop while emf_on != 0 (MOVE
+ * accelerating at the current limit): v_applied is the bridge voltage of the last tick
+ * (duty * vbat), i_meas the current now. Returns the change of the observed EMF (V), the
+ * voltage feed-forward increment for the current loop's integrator. */
+float egrfw_precision_emf(egrfw_precision_t *p, float i_meas_A, float v_applied_V);
 
 #endif /* EGRFW_PRECISION_H */
