@@ -88,6 +88,8 @@ def test_precision_is_a_firmware_mode_with_calibration(valve):
     assert cfg.precision.brk_open_A == pytest.approx(10.4 + 0.06 / 0.19 * 0.8, abs=0.3)
     assert cfg.precision.ff_open.n == 11
     assert cfg.precision.lag_s == pytest.approx(1.6e-3)
+    # back-EMF speed gain: max d%/dtheta / kt, the firmware default is the default valve's
+    assert cfg.precision.emf_pct_s_per_V == pytest.approx(83.1, rel=1e-3)
     new_controller(cfg)
     with pytest.raises(EgrctlError, match="precision-controller settings"):
         new_controller(firmware_config(valve, "precision", overrides={"precision.hold_band_pct": 5.0}))

@@ -37,7 +37,8 @@ int egrfw_precision_init(egrfw_precision_t *p, const egrfw_precision_cfg_t *cfg)
         !egrfw_is_nonneg(cfg->brk_open_A) || !egrfw_is_nonneg(cfg->brk_close_A) || cfg->pulse_ticks < 1u ||
         cfg->pulse_ticks > 30u || cfg->settle_ticks < 1u || cfg->pulse_w_max < cfg->pulse_ticks ||
         cfg->pulse_w_max > 127u || !egrfw_is_nonneg(cfg->R_ohm) ||
-        !egrfw_is_pos(cfg->pulse_k_init) || !egrfw_is_nonneg(cfg->emf_filt) || cfg->emf_filt > 1.0f) {
+        !egrfw_is_pos(cfg->pulse_k_init) || !egrfw_is_nonneg(cfg->emf_filt) ||
+        (cfg->emf_filt > 0.0f && !egrfw_is_pos(cfg->emf_pct_s_per_V)) || cfg->emf_filt > 1.0f) {
         return EGRFW_ERR_PARAM;
     }
     if (egrfw_table_check(&cfg->ff_open) != EGRFW_OK || egrfw_table_check(&cfg->ff_close) != EGRFW_OK ||
@@ -197,14 +198,18 @@ float egrfw_precision_step(egrfw_precision_t *p, float ref_pct, float pos_pct)
         const float vr = s * egrfw_minf(c->v_max_pct_s,
                                         egrfw_prec_sqrt(2.0f * ab * (ae + c->a_far_gain * egrfw_maxf(ae - c->e_knee_pct, 0.0f))));
         const float ff = (s > 0.0f) ? egrfw_prec_tab(&c->ff_open, p->x_est) : egrfw_prec_tab(&c->ff_close, p->x_est);
-        float u = c->kv_A_per_pct_s * (vr - p->v_hat) + s * c->coulomb_A;
+        /* speed for the speed law: lag-free from the back-EMF observer once it runs, else
+         * from the counts */
+        const float vs = (p->emf_on == 1u) ? p->emf_V * c->emf_pct_s_per_V * egrfw_prec_tab(&c->kin, p->x_est)
+                                           : p->v_hat;
+        float u = c->kv_A_per_pct_s * (vr - vs) + s * c->coulomb_A;
         const uint8_t dir = (uint8_t)(s < 0.0f);
         {
             /* faster than the braking parabola: feed the deceleration it asks for forward
              * through the calibrated inertia (current = jk * decel / kin), blended in over
              * the first 20 % of speed excess; the P law alone brakes too late on heavy valves */
             const float avr = egrfw_absf(vr);
-            const float sv = s * p->v_hat;
+            const float sv = s * vs;
             if (sv > 0.0f && avr < c->v_max_pct_s && sv > avr) {
                 const float blend = egrfw_minf((sv - avr) / (0.2f * avr + 1.0f), 1.0f);
                 const float kx = egrfw_maxf(egrfw_prec_tab(&c->kin, p->x_est), 0.1f);
@@ -244,10 +249,9 @@ float egrfw_precision_step(egrfw_precision_t *p, float ref_pct, float pos_pct)
         }
         p->ff_A = ff;
         i = ff + u;
-        /* back-EMF feed-forward (egrfw_precision_emf) only while accelerating at the current
-         * limit: the 500 Hz current PI alone lags the rising EMF by ~6 A there. Braking and the
-         * other phases keep the plain PI (with it there the approach, tuned on it, limit-cycles) */
-        p->emf_on = (i * s >= c->i_max_A && c->emf_filt > 0.0f) ? (uint8_t)(p->emf_on ? p->emf_on : 3u) : 0u;
+        /* back-EMF observer (egrfw_precision_emf) through MOVE: lag-free speed, and the current
+         * PI's EMF feed-forward (the 500 Hz PI alone lags the EMF by ~6 A while accelerating) */
+        p->emf_on = (c->emf_filt > 0.0f) ? (uint8_t)(p->emf_on ? p->emf_on : 3u) : 0u;
         if (ae < c->e_move_pct && egrfw_absf(p->v_hat) * c->lag_s < c->hold_band_pct) {
             p->brk_bump_A = 0.0f;
             p->emf_on = 0u;

@@ -55,6 +55,13 @@ static void test_init_rejects_bad_params(void **state)
     c = cfg_default();
     c.jk_A_per_pct_s2 = 0.0f;
     assert_int_equal(egrfw_precision_init(&p, &c), EGRFW_ERR_PARAM);
+    c = cfg_default();
+    c.emf_pct_s_per_V = 0.0f;  /* the observer's speed needs its gain */
+    assert_int_equal(egrfw_precision_init(&p, &c), EGRFW_ERR_PARAM);
+    c.emf_filt = 0.0f;  /* observer off: then no gain is needed */
+    assert_int_equal(egrfw_precision_init(&p, &c), EGRFW_OK);
+    c.emf_filt = 1.5f;
+    assert_int_equal(egrfw_precision_init(&p, &c), EGRFW_ERR_PARAM);
 }
 
 /* Large error from standstill: MOVE, current towards the target, preloaded to breakaway. */
@@ -171,7 +178,7 @@ static void test_settle_damps_and_decides_early(void **state)
     assert_true(k <= (int)c.settle_ticks / 2 + 2);  /* the full wait would take settle_ticks + 2 */
 }
 
-/* Back-EMF observer: on only while MOVE accelerates at the current limit; on an exact
+/* Back-EMF observer: on only in MOVE; on an exact
  * R-L-EMF circuit its increments add up to the EMF change (the current PI's feed-forward). */
 static void test_emf_observer(void **state)
 {

@@ -45,6 +45,7 @@ from .tuning import (
     BLOCK_CONTROLLER,
     CONTROLLERS,
     CURRENT_LOOP_BANDWIDTH_HZ,
+    precision_emf_gain,
     precision_inertia_A,
     precision_lag_s,
 )
@@ -161,6 +162,7 @@ def nominal_firmware_options(nominal: Valve) -> dict[str, float]:
         "precision.L_H": p["L_H"],
         "precision.R_ohm": p["R_ohm"],
         "precision.jk_A_per_pct_s2": precision_inertia_A(nominal),
+        "precision.emf_pct_s_per_V": precision_emf_gain(nominal),
         "precision.lag_s": precision_lag_s(p["pos_lag_s"], 0.5e-3),
     }
 

@@ -152,6 +152,12 @@ def precision_inertia_A(valve: Valve) -> float:
     return float(p["J_kgm2"] / (p["kt_Nm_per_A"] * _max_crank_gain(valve)))
 
 
+def precision_emf_gain(valve: Valve) -> float:
+    """Valve speed per volt of back-EMF where the crank gain is largest, %/s per V
+    (max d%/dtheta / kt), for the precision block's EMF speed estimate."""
+    return float(_max_crank_gain(valve) / valve.params["kt_Nm_per_A"])
+
+
 def _max_crank_gain(valve: Valve) -> float:
     """max d(position %)/d(motor angle), %/rad."""
     from .plant import c_model
@@ -190,6 +196,7 @@ def _precision_config(pc: Any, valve: Valve, cal: Calibration) -> None:
     pc.L_H = p["L_H"]
     pc.jk_A_per_pct_s2 = precision_inertia_A(valve)
     pc.R_ohm = p["R_ohm"]
+    pc.emf_pct_s_per_V = precision_emf_gain(valve)
     pc.lag_s = precision_lag_s(p["pos_lag_s"], pc.ts_s)
     pc.fast_ts_s = PERIOD_S
 

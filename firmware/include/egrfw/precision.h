@@ -18,12 +18,15 @@
  *          it stays stuck; the preload is dropped as soon as the position
  *          counts move, and the breakaway that worked is learned per direction
  *          (online adaptation as the valve ages or warms).
-          While the reference sits at the current limit towards the target (accelerating),
-          a back-EMF observer runs at 20 kHz (egrfw_precision_emf: emf = duty*vbat - R i -
-          L di/dt, filtered by emf_filt per tick) and ctrl.c adds its increments to the
-          current PI's integrator: the 500 Hz PI alone lags the rising EMF by ~6 A there.
-          Nowhere else (braking with it made the approach, tuned without it, limit-cycle).
- *          Speed estimate: filtered two-sample difference of the measured
+ *          Through MOVE a back-EMF observer runs at 20 kHz (egrfw_precision_emf: emf =
+ *          duty*vbat - R i - L di/dt with the nominal R, L, filtered by emf_filt per tick).
+ *          It gives the speed law a lag-free speed, emf * emf_pct_s_per_V * kin(x) (also
+ *          used for the braking feed-forward above), and ctrl.c adds its increments to the
+ *          current PI's integrator (back-EMF feed-forward: the 500 Hz PI alone lags the
+ *          rising EMF by ~6 A while accelerating). The first sample of a move uses the
+ *          count-based speed below.
+ *          Count-based speed (lag compensation, SETTLE, stop checks): filtered two-sample
+ *          difference of the measured
  *          position; the sensor lag is compensated, x_est = y + lag*v_hat
  *          (exact for a first-order lag; lag_s is set to the slow end of the production
  *          spread, see egrctl.tuning.precision_lag_s). The braking deceleration is scaled
@@ -66,6 +69,7 @@ typedef struct {
     float i_max_A;               /* 20 A */
     float L_H;                   /* armature inductance (pulse duty scaling), 1e-4 H */
     float R_ohm;                 /* armature resistance (pulse duty: R*i of the planned current), 0.1 ohm */
+    float emf_pct_s_per_V;       /* speed per back-EMF at kin = 1, %/s per V (max d%/dtheta / kt), > 0 */
     float emf_filt;              /* back-EMF observer filter coefficient per fast tick, (0, 1]; 0: off */
     float pulse_k_init;          /* initial pulse displacement model k: moved % = k * width^2 (fast ticks) */
     float lag_s;                 /* position sensor lag, 1e-3 s */
@@ -143,8 +147,8 @@ float egrfw_precision_step(egrfw_precision_t *p, float ref_pct, float pos_pct);
 /* Pulse sequencer, every fast tick. Returns 1 and writes *duty while a pulse
  * runs (the current loop is bypassed), 0 otherwise. */
 uint8_t egrfw_precision_fast(egrfw_precision_t *p, float vbat_V, float *duty);
-/* Back-EMF observer, every fast tick before the current loop while emf_on != 0 (MOVE
- * accelerating at the current limit): v_applied is the bridge voltage of the last tick
+/* Back-EMF observer, every fast tick before the current loop while emf_on != 0 (MOVE):
+ * v_applied is the bridge voltage of the last tick
  * (duty * vbat), i_meas the current now. Returns the change of the observed EMF (V), the
  * voltage feed-forward increment for the current loop's integrator. */
 float egrfw_precision_emf(egrfw_precision_t *p, float i_meas_A, float v_applied_V);
