@@ -150,3 +150,27 @@ def test_staircase_cli_exit_status(tmp_path, weak_motor):
     assert json.loads(out.read_text())["precision"]["pass"] is False  # the JSON is still written
     r = run_cli("staircase", "--help")
     assert "Exit status: 0 if every hold" in r.stdout and "1 if any hold" in r.stdout
+
+
+def test_precision_learns_the_inertia_of_a_heavier_valve(valve, monkeypatch):
+    """The firmware knows the nominal inertia (mode a of the sweep); on a valve 2.5x as heavy
+    the inertia it learns from the back-EMF speed while accelerating (precision.c, jk) moves
+    most of the way there within the first two moves of the staircase."""
+    import egrctl.sil as sil
+    from egrctl.calibration import from_valve
+    from egrctl.sweep import nominal_firmware_options
+
+    made = []
+
+    def keep(cfg, options=None):
+        made.append(new_controller(cfg, options))
+        return made[-1]
+
+    monkeypatch.setattr(sil, "new_controller", keep)
+    heavy = valve.with_params(J_kgm2=2.5 * valve.params["J_kgm2"])
+    opts = {k: v for k, v in nominal_firmware_options(valve).items() if k.startswith("precision.")}
+    sil.simulate(
+        heavy, "precision", [(0.0, 10.0), (0.5, 30.0)], duration=1.0, options=opts, calibration=from_valve(valve)
+    )
+    ratio = made[-1].prec.jk / opts["precision.jk_A_per_pct_s2"]
+    assert 1.8 < ratio < 2.8

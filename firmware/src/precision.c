@@ -37,8 +37,8 @@ int egrfw_precision_init(egrfw_precision_t *p, const egrfw_precision_cfg_t *cfg)
         !egrfw_is_nonneg(cfg->brk_open_A) || !egrfw_is_nonneg(cfg->brk_close_A) || cfg->pulse_ticks < 1u ||
         cfg->pulse_ticks > 30u || cfg->settle_ticks < 1u || cfg->pulse_w_max < cfg->pulse_ticks ||
         cfg->pulse_w_max > 127u || !egrfw_is_nonneg(cfg->R_ohm) ||
-        !egrfw_is_pos(cfg->pulse_k_init) || !egrfw_is_nonneg(cfg->emf_filt) ||
-        (cfg->emf_filt > 0.0f && !egrfw_is_pos(cfg->emf_pct_s_per_V)) || cfg->emf_filt > 1.0f) {
+        !egrfw_is_pos(cfg->pulse_k_init) || !egrfw_is_nonneg(cfg->emf_filt) || cfg->emf_filt > 1.0f ||
+        !egrfw_is_pos(cfg->emf_pct_s_per_V) || !egrfw_is_nonneg(cfg->jk_learn) || cfg->jk_learn > 1.0f) {
         return EGRFW_ERR_PARAM;
     }
     if (egrfw_table_check(&cfg->ff_open) != EGRFW_OK || egrfw_table_check(&cfg->ff_close) != EGRFW_OK ||
@@ -74,6 +74,11 @@ void egrfw_precision_reset(egrfw_precision_t *p)
     p->emf_V = 0.0f;
     p->i_prev = 0.0f;
     p->emf_on = 0u;
+    p->jk = p->cfg.jk_A_per_pct_s2;
+    p->jk_I = 0.0f;
+    p->jk_V = 0.0f;
+    p->jk_n = 0u;
+    p->v_emf_last = 0.0f;
     p->i_ref = 0.0f;
     p->pulses = 0u;
     p->misses = 0u;
@@ -200,8 +205,8 @@ float egrfw_precision_step(egrfw_precision_t *p, float ref_pct, float pos_pct)
         const float ff = (s > 0.0f) ? egrfw_prec_tab(&c->ff_open, p->x_est) : egrfw_prec_tab(&c->ff_close, p->x_est);
         /* speed for the speed law: lag-free from the back-EMF observer once it runs, else
          * from the counts */
-        const float vs = (p->emf_on == 1u) ? p->emf_V * c->emf_pct_s_per_V * egrfw_prec_tab(&c->kin, p->x_est)
-                                           : p->v_hat;
+        const float kx = egrfw_maxf(egrfw_prec_tab(&c->kin, p->x_est), 0.1f);
+        const float vs = (p->emf_on == 1u) ? p->emf_V * c->emf_pct_s_per_V * kx : p->v_hat;
         float u = c->kv_A_per_pct_s * (vr - vs) + s * c->coulomb_A;
         const uint8_t dir = (uint8_t)(s < 0.0f);
         {
@@ -212,10 +217,34 @@ float egrfw_precision_step(egrfw_precision_t *p, float ref_pct, float pos_pct)
             const float sv = s * vs;
             if (sv > 0.0f && avr < c->v_max_pct_s && sv > avr) {
                 const float blend = egrfw_minf((sv - avr) / (0.2f * avr + 1.0f), 1.0f);
-                const float kx = egrfw_maxf(egrfw_prec_tab(&c->kin, p->x_est), 0.1f);
-                u -= s * blend * c->jk_A_per_pct_s2 * ab / kx;
+                u -= s * blend * p->jk * ab / kx;
             }
         }
+        if (p->emf_on != 1u) {
+            p->jk_n = 0u;
+            p->jk_I = 0.0f;
+            p->jk_V = 0.0f;
+        } else if (p->jk_n == 0u) {
+            p->jk_n = 1u;  /* first sample with the EMF speed: its change from the next one on */
+        } else {
+            /* inertia from the EMF speed while accelerating: the current above the spring and
+             * friction over the speed gained (both summed over the window: the filter lag of
+             * the EMF speed cancels) */
+            const float inet = s * (p->i_prev - ff) - c->coulomb_A;
+            const float dv = s * (vs - p->v_emf_last) / kx;
+            if (inet > 3.0f && dv > 0.0f && s * vs > 50.0f) {
+                p->jk_I += inet * c->ts_s;
+                p->jk_V += dv;
+            } else {
+                if (p->jk_V > c->acc_v_pct_s) {
+                    p->jk = egrfw_clampf(p->jk + c->jk_learn * (p->jk_I / p->jk_V - p->jk), 0.7f * c->jk_A_per_pct_s2,
+                                         4.0f * c->jk_A_per_pct_s2);
+                }
+                p->jk_I = 0.0f;
+                p->jk_V = 0.0f;
+            }
+        }
+        p->v_emf_last = vs;
         if (p->still >= 2u) {
             /* stuck: at least the learned breakaway, plus a ramp while it holds */
             float mag = (u * s > 0.0f) ? egrfw_absf(u) : 0.0f;

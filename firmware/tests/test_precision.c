@@ -58,9 +58,11 @@ static void test_init_rejects_bad_params(void **state)
     c = cfg_default();
     c.emf_pct_s_per_V = 0.0f;  /* the observer's speed needs its gain */
     assert_int_equal(egrfw_precision_init(&p, &c), EGRFW_ERR_PARAM);
-    c.emf_filt = 0.0f;  /* observer off: then no gain is needed */
-    assert_int_equal(egrfw_precision_init(&p, &c), EGRFW_OK);
+    c = cfg_default();
     c.emf_filt = 1.5f;
+    assert_int_equal(egrfw_precision_init(&p, &c), EGRFW_ERR_PARAM);
+    c.emf_filt = 0.0f;  /* observer off */
+    c.jk_learn = 1.5f;
     assert_int_equal(egrfw_precision_init(&p, &c), EGRFW_ERR_PARAM);
 }
 

@@ -24,7 +24,11 @@
  *          used for the braking feed-forward above), and ctrl.c adds its increments to the
  *          current PI's integrator (back-EMF feed-forward: the 500 Hz PI alone lags the
  *          rising EMF by ~6 A while accelerating). The first sample of a move uses the
- *          count-based speed below.
+ *          count-based speed below. The inertia of the braking feed-forward (jk, from
+ *          jk_A_per_pct_s2, the nominal valve's) is learned from the same speed: over each
+ *          window where the valve accelerates (current above spring + Coulomb > 3 A, speed
+ *          rising), jk_meas = sum(i_net ts) / sum(dv / kin); once the window gained more
+ *          than acc_v_pct_s, jk += jk_learn (jk_meas - jk), within 0.7..4 x nominal.
  *          Count-based speed (lag compensation, SETTLE, stop checks): filtered two-sample
  *          difference of the measured
  *          position; the sensor lag is compensated, x_est = y + lag*v_hat
@@ -70,6 +74,7 @@ typedef struct {
     float L_H;                   /* armature inductance (pulse duty scaling), 1e-4 H */
     float R_ohm;                 /* armature resistance (pulse duty: R*i of the planned current), 0.1 ohm */
     float emf_pct_s_per_V;       /* speed per back-EMF at kin = 1, %/s per V (max d%/dtheta / kt), > 0 */
+    float jk_learn;              /* inertia learning weight per acceleration (0: calibrated jk only) */
     float emf_filt;              /* back-EMF observer filter coefficient per fast tick, (0, 1]; 0: off */
     float pulse_k_init;          /* initial pulse displacement model k: moved % = k * width^2 (fast ticks) */
     float lag_s;                 /* position sensor lag, 1e-3 s */
@@ -78,7 +83,8 @@ typedef struct {
     float coulomb_A;             /* Coulomb friction, A-eq */
     float a_brake_pct_s2;        /* braking deceleration of the approach parabola (the maximum), %/s^2 */
     float a_brake_min_pct_s2;    /* lower limit of the adapted braking deceleration, %/s^2 */
-    float acc_v_pct_s;           /* acceleration measurement: time from breakaway to this speed */
+    float acc_v_pct_s;           /* acceleration measurement: time from breakaway to this speed; also
+                                  * the least speed gained (at kin = 1) for an inertia estimate */
     float acc_gain;              /* adapted braking deceleration = acc_gain * measured acceleration */
     float jk_A_per_pct_s2;       /* inertia in current units, A per %/s^2 at kin = 1: J/(kt * max d%/dtheta) */
     float v_max_pct_s;           /* speed reference limit, %/s */
@@ -122,6 +128,10 @@ typedef struct {
     float pulse_amp;             /* peak current of the running pulse above the feed-forward, A */
     float pulse_k[2];            /* adapted displacement model per direction, % per tick^2 */
     float ff_A;                  /* feed-forward of the last step, A */
+    float jk;                    /* learned inertia, A per %/s^2 at kin = 1 */
+    float jk_I;                  /* inertia window: sum of the accelerating current * ts, A s */
+    float jk_V;                  /* inertia window: speed gained at kin = 1, %/s */
+    float v_emf_last;            /* EMF speed of the last MOVE sample, %/s */
     float emf_V;                 /* back-EMF observed from the electrical equation, V */
     float i_prev;                /* measured current of the last fast tick, A */
     float i_ref;                 /* current reference of the last step, A */
@@ -137,6 +147,7 @@ typedef struct {
     uint8_t misses;              /* consecutive pulses that did not move (faster adaptation) */
     uint8_t pulse_ticks;         /* half-width of the running pulse */
     uint8_t pulse_sat;           /* 1 if the running pulse hit |duty| = 1 */
+    uint8_t jk_n;                /* 1: v_emf_last is valid */
     uint8_t emf_on;              /* EMF observer running (3, 2: its first ticks), see egrfw_precision_emf */
 } egrfw_precision_t;
 
