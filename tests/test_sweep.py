@@ -130,7 +130,7 @@ def test_mini_sweep_pass_rates(mini):
     assert summ["proposed"]["pass_rate"] == 0.0
     assert summ["proposed"]["hunting_rate"] >= 0.9
     # precision: far smaller errors and hunting, and a real pass rate. On this fixed draw it passes
-    # 11 of 12 (89.4 % of the 500-variant seed-0 sweep in mode a); assert 9 of 12 as the margin.
+    # 12 of 12 (91.6 % of the 500-variant seed-0 sweep in mode a); assert 9 of 12 as the margin.
     assert summ["precision"]["pass_rate"] >= 9 / 12
     assert summ["precision"]["hunting_rate"] <= 0.25
     assert summ["precision"]["worst_abs_error_pct"]["p50"] < 0.5 * summ["proposed"]["worst_abs_error_pct"]["p50"]

@@ -47,7 +47,7 @@ void egrfw_ctrl_cfg_default(egrfw_ctrl_cfg_t *cfg)
     cfg->precision.i_max_A = 20.0f;
     cfg->precision.L_H = 1.0e-4f;
     cfg->precision.R_ohm = 0.1f;
-    cfg->precision.emf_filt = 0.1f;    /* back-EMF observer, ~0.5 ms */
+    cfg->precision.emf_filt = 0.15f;   /* back-EMF observer, ~0.3 ms */
     cfg->precision.jk_learn = 0.5f;
     cfg->precision.emf_pct_s_per_V = 83.1f;  /* the default valve: max d%/dtheta / kt */
     cfg->precision.pulse_k_init = 0.005f;
