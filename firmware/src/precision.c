@@ -37,8 +37,8 @@ int egrfw_precision_init(egrfw_precision_t *p, const egrfw_precision_cfg_t *cfg)
         !egrfw_is_nonneg(cfg->brk_open_A) || !egrfw_is_nonneg(cfg->brk_close_A) || cfg->pulse_ticks < 1u ||
         cfg->pulse_ticks > 30u || cfg->settle_ticks < 1u || cfg->pulse_w_max < cfg->pulse_ticks ||
         cfg->pulse_w_max > 127u || !egrfw_is_nonneg(cfg->R_ohm) ||
-        !egrfw_is_pos(cfg->pulse_k_init) || !egrfw_is_nonneg(cfg->emf_filt) || cfg->emf_filt > 1.0f ||
-        !egrfw_is_pos(cfg->emf_pct_s_per_V) || !egrfw_is_nonneg(cfg->jk_learn) || cfg->jk_learn > 1.0f) {
+        !egrfw_is_pos(cfg->pulse_k_init) || !egrfw_in_range(cfg->emf_filt, 0.0f, 1.0f) ||
+        !egrfw_is_pos(cfg->emf_pct_s_per_V) || !egrfw_in_range(cfg->jk_learn, 0.0f, 1.0f)) {
         return EGRFW_ERR_PARAM;
     }
     if (egrfw_table_check(&cfg->ff_open) != EGRFW_OK || egrfw_table_check(&cfg->ff_close) != EGRFW_OK ||
@@ -76,8 +76,7 @@ void egrfw_precision_reset(egrfw_precision_t *p)
     p->emf_on = 0u;
     p->jk = p->cfg.jk_A_per_pct_s2;
     p->jk_I = 0.0f;
-    p->jk_V = 0.0f;
-    p->jk_n = 0u;
+    p->jk_V = -1.0f;
     p->v_emf_last = 0.0f;
     p->i_ref = 0.0f;
     p->pulses = 0u;
@@ -221,11 +220,10 @@ float egrfw_precision_step(egrfw_precision_t *p, float ref_pct, float pos_pct)
             }
         }
         if (p->emf_on != 1u) {
-            p->jk_n = 0u;
             p->jk_I = 0.0f;
-            p->jk_V = 0.0f;
-        } else if (p->jk_n == 0u) {
-            p->jk_n = 1u;  /* first sample with the EMF speed: its change from the next one on */
+            p->jk_V = -1.0f;  /* no EMF speed of the last sample yet */
+        } else if (p->jk_V < 0.0f) {
+            p->jk_V = 0.0f;  /* first sample with the EMF speed: its change from the next one on */
         } else {
             /* inertia from the EMF speed while accelerating: the current above the spring and
              * friction over the speed gained (both summed over the window: the filter lag of

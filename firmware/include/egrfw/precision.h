@@ -130,7 +130,7 @@ typedef struct {
     float ff_A;                  /* feed-forward of the last step, A */
     float jk;                    /* learned inertia, A per %/s^2 at kin = 1 */
     float jk_I;                  /* inertia window: sum of the accelerating current * ts, A s */
-    float jk_V;                  /* inertia window: speed gained at kin = 1, %/s */
+    float jk_V;                  /* inertia window: speed gained at kin = 1, %/s; < 0: v_emf_last invalid */
     float v_emf_last;            /* EMF speed of the last MOVE sample, %/s */
     float emf_V;                 /* back-EMF observed from the electrical equation, V */
     float i_prev;                /* measured current of the last fast tick, A */
@@ -147,7 +147,6 @@ typedef struct {
     uint8_t misses;              /* consecutive pulses that did not move (faster adaptation) */
     uint8_t pulse_ticks;         /* half-width of the running pulse */
     uint8_t pulse_sat;           /* 1 if the running pulse hit |duty| = 1 */
-    uint8_t jk_n;                /* 1: v_emf_last is valid */
     uint8_t emf_on;              /* EMF observer running (3, 2: its first ticks), see egrfw_precision_emf */
 } egrfw_precision_t;
 
