@@ -143,11 +143,13 @@ PRECISION_LAG_MARGIN_S = 0.35e-3
 def precision_inertia_A(valve: Valve) -> float:
     """Inertia in the precision block's units: A of motor current per %/s^2 of valve
     acceleration where the crank gain is largest (J / (kt * max d%/dtheta)), from the valve
-    file (in mode (a) of the sweep: the nominal valve's). An online estimate from the first
-    acceleration was tried: the commanded current is not the delivered one during that
-    acceleration (current-loop lag, back-EMF at the voltage limit) and the timing is
-    quantised to the 2 kHz task, so it was worse than the nominal value (55 % -> <= 40 %
-    pass on the 100-variant sweep)."""
+    file (in mode (a) of the sweep: the nominal valve's). It is the starting point: the
+    firmware refines it online from the measured current and the back-EMF speed while the
+    valve accelerates (precision.c, jk; mode (a) seed 0: 84.8 -> 89.4 % pass). An earlier
+    online estimate from the commanded current and the count-based timing of the first
+    acceleration was worse than the nominal value (55 % -> <= 40 % on the 100-variant sweep):
+    the commanded current is not the delivered one there, and the timing is quantised to the
+    2 kHz task."""
     p = valve.params
     return float(p["J_kgm2"] / (p["kt_Nm_per_A"] * _max_crank_gain(valve)))
 
