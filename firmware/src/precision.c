@@ -37,7 +37,8 @@ int egrfw_precision_init(egrfw_precision_t *p, const egrfw_precision_cfg_t *cfg)
         !egrfw_is_nonneg(cfg->brk_open_A) || !egrfw_is_nonneg(cfg->brk_close_A) || cfg->pulse_ticks < 1u ||
         cfg->pulse_ticks > 30u || cfg->settle_ticks < 1u || cfg->pulse_w_max < cfg->pulse_ticks ||
         cfg->pulse_w_max > 127u || !egrfw_is_nonneg(cfg->R_ohm) ||
-        !egrfw_is_pos(cfg->pulse_k_init)) {
+        !egrfw_is_pos(cfg->pulse_k_init) || !egrfw_in_range(cfg->emf_filt, 0.0f, 1.0f) ||
+        !egrfw_is_pos(cfg->emf_pct_s_per_V) || !egrfw_in_range(cfg->jk_learn, 0.0f, 1.0f)) {
         return EGRFW_ERR_PARAM;
     }
     if (egrfw_table_check(&cfg->ff_open) != EGRFW_OK || egrfw_table_check(&cfg->ff_close) != EGRFW_OK ||
@@ -70,6 +71,13 @@ void egrfw_precision_reset(egrfw_precision_t *p)
     p->pulse_e0 = 0.0f;
     p->pulse_duty = 0.0f;
     p->ff_A = 0.0f;
+    p->emf_V = 0.0f;
+    p->i_prev = 0.0f;
+    p->emf_on = 0u;
+    p->jk = p->cfg.jk_A_per_pct_s2;
+    p->jk_I = 0.0f;
+    p->jk_V = -1.0f;
+    p->v_emf_last = 0.0f;
     p->i_ref = 0.0f;
     p->pulses = 0u;
     p->misses = 0u;
@@ -178,6 +186,7 @@ float egrfw_precision_step(egrfw_precision_t *p, float ref_pct, float pos_pct)
     if (ref_pct != p->ref_last) {
         p->ref_last = ref_pct;
         p->pulse_pending = 0u;
+        p->emf_on = 0u;
         if (p->fast_count == 0u) {
             p->phase = (ae > c->e_move_pct) ? EGRFW_PREC_MOVE : EGRFW_PREC_SETTLE;
         }
@@ -193,20 +202,47 @@ float egrfw_precision_step(egrfw_precision_t *p, float ref_pct, float pos_pct)
         const float vr = s * egrfw_minf(c->v_max_pct_s,
                                         egrfw_prec_sqrt(2.0f * ab * (ae + c->a_far_gain * egrfw_maxf(ae - c->e_knee_pct, 0.0f))));
         const float ff = (s > 0.0f) ? egrfw_prec_tab(&c->ff_open, p->x_est) : egrfw_prec_tab(&c->ff_close, p->x_est);
-        float u = c->kv_A_per_pct_s * (vr - p->v_hat) + s * c->coulomb_A;
+        /* speed for the speed law: lag-free from the back-EMF observer once it runs, else
+         * from the counts */
+        const float kx = egrfw_maxf(egrfw_prec_tab(&c->kin, p->x_est), 0.1f);
+        const float vs = (p->emf_on == 1u) ? p->emf_V * c->emf_pct_s_per_V * kx : p->v_hat;
+        float u = c->kv_A_per_pct_s * (vr - vs) + s * c->coulomb_A;
         const uint8_t dir = (uint8_t)(s < 0.0f);
         {
             /* faster than the braking parabola: feed the deceleration it asks for forward
              * through the calibrated inertia (current = jk * decel / kin), blended in over
              * the first 20 % of speed excess; the P law alone brakes too late on heavy valves */
             const float avr = egrfw_absf(vr);
-            const float sv = s * p->v_hat;
+            const float sv = s * vs;
             if (sv > 0.0f && avr < c->v_max_pct_s && sv > avr) {
                 const float blend = egrfw_minf((sv - avr) / (0.2f * avr + 1.0f), 1.0f);
-                const float kx = egrfw_maxf(egrfw_prec_tab(&c->kin, p->x_est), 0.1f);
-                u -= s * blend * c->jk_A_per_pct_s2 * ab / kx;
+                u -= s * blend * p->jk * ab / kx;
             }
         }
+        if (p->emf_on != 1u) {
+            p->jk_I = 0.0f;
+            p->jk_V = -1.0f;  /* no EMF speed of the last sample yet */
+        } else if (p->jk_V < 0.0f) {
+            p->jk_V = 0.0f;  /* first sample with the EMF speed: its change from the next one on */
+        } else {
+            /* inertia from the EMF speed while accelerating: the current above the spring and
+             * friction over the speed gained (both summed over the window: the filter lag of
+             * the EMF speed cancels) */
+            const float inet = s * (p->i_prev - ff) - c->coulomb_A;
+            const float dv = s * (vs - p->v_emf_last) / kx;
+            if (inet > 3.0f && dv > 0.0f && s * vs > 50.0f) {
+                p->jk_I += inet * c->ts_s;
+                p->jk_V += dv;
+            } else {
+                if (p->jk_V > c->acc_v_pct_s) {
+                    p->jk = egrfw_clampf(p->jk + c->jk_learn * (p->jk_I / p->jk_V - p->jk), 0.7f * c->jk_A_per_pct_s2,
+                                         4.0f * c->jk_A_per_pct_s2);
+                }
+                p->jk_I = 0.0f;
+                p->jk_V = 0.0f;
+            }
+        }
+        p->v_emf_last = vs;
         if (p->still >= 2u) {
             /* stuck: at least the learned breakaway, plus a ramp while it holds */
             float mag = (u * s > 0.0f) ? egrfw_absf(u) : 0.0f;
@@ -240,8 +276,12 @@ float egrfw_precision_step(egrfw_precision_t *p, float ref_pct, float pos_pct)
         }
         p->ff_A = ff;
         i = ff + u;
+        /* back-EMF observer (egrfw_precision_emf) through MOVE: lag-free speed, and the current
+         * PI's EMF feed-forward (the 500 Hz PI alone lags the EMF by ~6 A while accelerating) */
+        p->emf_on = (c->emf_filt > 0.0f) ? (uint8_t)(p->emf_on ? p->emf_on : 3u) : 0u;
         if (ae < c->e_move_pct && egrfw_absf(p->v_hat) * c->lag_s < c->hold_band_pct) {
             p->brk_bump_A = 0.0f;
+            p->emf_on = 0u;
             p->phase = EGRFW_PREC_SETTLE;  /* still kept: a valve already stopped is judged sooner */
             i = egrfw_prec_elastic(p, pos_pct);
             p->ff_A = i;
@@ -339,4 +379,23 @@ uint8_t egrfw_precision_fast(egrfw_precision_t *p, float vbat_V, float *duty)
     p->fast_count--;
     *duty = d;
     return 1u;
+}
+
+float egrfw_precision_emf(egrfw_precision_t *p, float i_meas_A, float v_applied_V)
+{
+    const egrfw_precision_cfg_t *c = &p->cfg;
+    /* over the last tick: v = R (i0 + i1)/2 + L (i1 - i0)/T + emf */
+    const float e = v_applied_V - c->R_ohm * 0.5f * (i_meas_A + p->i_prev) -
+                    c->L_H * (i_meas_A - p->i_prev) / c->fast_ts_s;
+    float d = 0.0f;
+    if (p->emf_on > 1u) {
+        /* first tick of this acceleration (3): no previous current yet; second (2): start */
+        p->emf_V = e;
+        p->emf_on--;
+    } else {
+        d = c->emf_filt * (e - p->emf_V);
+        p->emf_V += d;
+    }
+    p->i_prev = i_meas_A;
+    return d;
 }

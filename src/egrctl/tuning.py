@@ -143,13 +143,21 @@ PRECISION_LAG_MARGIN_S = 0.35e-3
 def precision_inertia_A(valve: Valve) -> float:
     """Inertia in the precision block's units: A of motor current per %/s^2 of valve
     acceleration where the crank gain is largest (J / (kt * max d%/dtheta)), from the valve
-    file (in mode (a) of the sweep: the nominal valve's). An online estimate from the first
-    acceleration was tried: the commanded current is not the delivered one during that
-    acceleration (current-loop lag, back-EMF at the voltage limit) and the timing is
-    quantised to the 2 kHz task, so it was worse than the nominal value (55 % -> <= 40 %
-    pass on the 100-variant sweep)."""
+    file (in mode (a) of the sweep: the nominal valve's). It is the starting point: the
+    firmware refines it online from the measured current and the back-EMF speed while the
+    valve accelerates (precision.c, jk; mode (a) seed 0: 84.8 -> 89.4 % pass). An earlier
+    online estimate from the commanded current and the count-based timing of the first
+    acceleration was worse than the nominal value (55 % -> <= 40 % on the 100-variant sweep):
+    the commanded current is not the delivered one there, and the timing is quantised to the
+    2 kHz task."""
     p = valve.params
     return float(p["J_kgm2"] / (p["kt_Nm_per_A"] * _max_crank_gain(valve)))
+
+
+def precision_emf_gain(valve: Valve) -> float:
+    """Valve speed per volt of back-EMF where the crank gain is largest, %/s per V
+    (max d%/dtheta / kt), for the precision block's EMF speed estimate."""
+    return float(_max_crank_gain(valve) / valve.params["kt_Nm_per_A"])
 
 
 def _max_crank_gain(valve: Valve) -> float:
@@ -190,6 +198,7 @@ def _precision_config(pc: Any, valve: Valve, cal: Calibration) -> None:
     pc.L_H = p["L_H"]
     pc.jk_A_per_pct_s2 = precision_inertia_A(valve)
     pc.R_ohm = p["R_ohm"]
+    pc.emf_pct_s_per_V = precision_emf_gain(valve)
     pc.lag_s = precision_lag_s(p["pos_lag_s"], pc.ts_s)
     pc.fast_ts_s = PERIOD_S
 
