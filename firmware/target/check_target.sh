@@ -14,6 +14,7 @@ OUT="$(cd "${OUT}" && pwd)"
 CC=arm-none-eabi-gcc
 SIZE=arm-none-eabi-size
 NM=arm-none-eabi-nm
+OBJDUMP=arm-none-eabi-objdump
 FLASH_BUDGET=8192
 
 fail() { echo "check_target: FAIL: $*" >&2; exit 1; }
@@ -100,6 +101,20 @@ bad_libm="$(grep -E " ${LIBM_RE}[fl]?\$" <<<"${syms}" | grep -vE ' (fabsf|expf|s
 if [ -n "${bad_libm}" ]; then
     echo "${bad_libm}"
     fail "libm functions other than fabsf/expf/sqrtf linked"
+fi
+
+# memcpy/memset are the start-up file's byte loops: only start-up and init may call them.
+callers="$("${OBJDUMP}" -d "${ELF}" | awk '/^[0-9a-f]+ <.*>:/ {fn = $2} /bl.*<mem(cpy|set)>/ {print fn}' | sort -u | tr -d '<>:' | tr '\n' ' ')"
+for fn in ${callers}; do
+    case "${fn}" in
+        Reset_Handler | controller_setup) ;;
+        *) fail "${fn} calls memcpy/memset (the target's are byte loops, for start-up and init only)" ;;
+    esac
+done
+memcpy_hex=$("${NM}" -S "${ELF}" | awk '$4 == "memcpy" {print $2}')
+memcpy_size=$((16#${memcpy_hex:-ffff}))
+if [ "${memcpy_size}" -gt 64 ]; then
+    fail "the product image does not use the start-up file's memcpy (size ${memcpy_size:-none})"
 fi
 
 # Library objects: only whitelisted external references, no mutable globals.

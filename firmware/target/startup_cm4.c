@@ -1,10 +1,40 @@
-/* Minimal Cortex-M4F startup: vector table, .data/.bss init, FPU enable. */
+/* Minimal Cortex-M4F startup: vector table, .data/.bss init, FPU enable, and
+ * size-optimised memcpy/memset. */
+#include <stddef.h>
 #include <stdint.h>
 
 extern uint32_t _sidata, _sdata, _edata, _sbss, _ebss, _estack;
 int main(void);
 void Reset_Handler(void);
 void Default_Handler(void);
+
+/* The library calls memcpy/memset only to copy and clear configuration and
+ * state at init (check_target.sh fails the build if the 20 kHz tick calls
+ * them), so byte loops do: newlib's speed-optimised pair is ~470 B of flash.
+ * The attribute keeps GCC from turning the loops back into calls to
+ * themselves. */
+void *memcpy(void *restrict dst, const void *restrict src, size_t n);
+void *memset(void *dst, int c, size_t n);
+
+__attribute__((optimize("no-tree-loop-distribute-patterns"))) void *memcpy(void *restrict dst,
+                                                                          const void *restrict src, size_t n)
+{
+    unsigned char *d = dst;
+    const unsigned char *s = src;
+    while (n--) {
+        *d++ = *s++;
+    }
+    return dst;
+}
+
+__attribute__((optimize("no-tree-loop-distribute-patterns"))) void *memset(void *dst, int c, size_t n)
+{
+    unsigned char *d = dst;
+    while (n--) {
+        *d++ = (unsigned char)c;
+    }
+    return dst;
+}
 
 void Default_Handler(void)
 {

@@ -28,8 +28,8 @@ __attribute__((flatten)) int egr_sil_run(const egr_plant_model_t *m, egr_plant_s
     const uint32_t *const sp_at = in->setpoint_at;
     const size_t sp_n = in->setpoint_n;
     /* the next setpoint change: one compare per period, not a load of a per-period array */
-    size_t sp_j = 0, sp_next = sp_n ? sp_at[0] : n;
     if (sp_n && !(sp_at && sp)) return -1;
+    size_t sp_j = 0, sp_next = sp_n ? sp_at[0] : n;
     const size_t fault_from = in->adc_fault_from;
     const uint16_t fault_value = in->adc_fault_value;
     fin.speed_valid = in->speed_valid;
