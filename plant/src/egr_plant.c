@@ -547,9 +547,9 @@ void egr_plant_sense(const egr_plant_model_t *m, egr_plant_state_t *s, egr_plant
 {
     const egr_plant_params_t *p = &m->p;
     double x = m->adc_at_0pct + m->adc_per_pct * s->pos_filt_pct;
-    double counts = x <= 0.0 ? 0.0 : floor(x + 0.5); /* round half up */
-    if (counts > m->adc_max) counts = m->adc_max;
-    out->pos_adc = (uint16_t)counts;
+    /* round half up: for x + 0.5 >= 0 the truncating conversion is floor(x + 0.5) */
+    const double xr = x + 0.5;
+    out->pos_adc = !(xr >= 0.5) ? 0u : (xr >= m->adc_max ? (uint16_t)m->adc_max : (uint16_t)(int32_t)xr);
     double noise = p->current_noise_A > 0.0 ? p->current_noise_A * rng_normal(m, s->rng) : 0.0;
     /* i + 0.0 is i (but for the sign of a zero): no add on the loop's critical path */
     const double i = p->current_offset_A != 0.0 ? s->i + p->current_offset_A : s->i;
