@@ -61,14 +61,22 @@ def test_paper_controllers_do_not_meet_the_targets(results):
 
 
 def test_bound_never_above_any_measured_time(valve, results):
+    """Against the move each controller made: from the true position at the hold's start
+    (a hunting valve is not at the last level). A valve already inside the settling band
+    made no move (settling time 0), so no bound applies."""
     levels = STAIRCASE
+    checked = 0
     for k, (a, b) in enumerate(zip(levels, levels[1:], strict=False)):
-        bound = move_bound(valve, a, b)["bound_s"]
-        assert bound > 0
+        assert move_bound(valve, a, b)["bound_s"] > 0
         for c, res in results.items():
-            st = res["holds"][k]["settling_time_s"]
-            if st is not None and res["holds"][k]["pp_pct"] <= TARGET_PP_PCT:
-                assert bound <= st, f"{c} {a:g}->{b:g}: bound {bound} > measured {st}"
+            h = res["holds"][k]
+            st = h["settling_time_s"]
+            if st is None or h["pp_pct"] > TARGET_PP_PCT or abs(h["start_pct"] - b) <= TARGET_BAND_PCT:
+                continue
+            bound = move_bound(valve, h["start_pct"], b)["bound_s"]
+            assert bound <= st, f"{c} {h['start_pct']:.2f}->{b:g}: bound {bound} > measured {st}"
+            checked += 1
+    assert checked >= len(levels) - 1  # every precision hold at least
 
 
 def test_bound_is_monotonic_and_symmetric_input_checks(valve):

@@ -65,11 +65,13 @@ typedef struct {
     double inv_ws, inv_n;   /* 1/ws, 1/gear_ratio */
     double Ad[3][3], Bd[3][2]; /* exact ZOH of [i, w, theta] with inputs [v, T] */
     double AdP[3][3], BdP[3][2]; /* the same over a whole period (= sub-step ZOH ^ substeps) */
+    double Bd_duty[3], BdP_duty[3]; /* Bd[.][0], BdP[.][0] times vbat_V: the steps take the duty,
+                                     * one multiply less on the closed loop's current chain */
     double ws_fast;         /* |w| above which a whole period slides at the Coulomb level */
     int32_t fast_paths;     /* 1 (default): whole-period stuck and sliding shortcuts; 0: every sub-step */
     double ai, bi;          /* stuck current update: i' = ai i + bi v */
     double ai_period, bi_period; /* the same over a whole period */
-    double bv_period;            /* bi_period * vbat_V: the stuck period's current from the duty */
+    double bv, bv_period;        /* bi * vbat_V, bi_period * vbat_V: the stuck current from the duty */
     double pos_beta, speed_beta; /* per-period first-order lag factors */
     double adc_max, adc_per_pct, pct_per_adc;
     double adc_at_0pct;     /* pos_adc_at_0pct as a double */
@@ -97,6 +99,8 @@ typedef struct {
     double pos_filt_pct;    /* position sensor lag state */
     double speed_filt;      /* bench speed sensor lag state (rad/s) */
     uint64_t rng[2];
+    uint32_t rng_spare;     /* the low half of the last draw: the next normal sample */
+    uint32_t rng_have;      /* 1: rng_spare holds a sample */
     int32_t slips;          /* stick-to-slip transitions so far */
     uint32_t kin_periods;   /* periods that moved sin/cos incrementally (renormalisation clock) */
     /* Whole-period slide: spring and sin/cos at the previous period's start,

@@ -118,12 +118,26 @@ static void build_normal_table(double *t)
     for (int k = 0; k <= n; k++) t[k] *= g;
 }
 
-static double rng_normal(const egr_plant_model_t *m, uint64_t s[2])
+/* A normal sample from 32 bits: a 10-bit cell and a 22-bit position in it (the
+ * lerp's resolution, 2^-22 of a cell, is far below the table's own error).
+ * One 64-bit draw gives two samples: half the generator's work per period. */
+static double normal_from_bits(const egr_plant_model_t *m, uint32_t b)
 {
-    uint64_t r = rng_next(s);
-    uint32_t idx = (uint32_t)(r >> 54); /* 10 bits */
-    double frac = (double)(uint32_t)(r & 0xffffffffULL) * (1.0 / 4294967296.0);
+    const uint32_t idx = b >> 22;
+    const double frac = (double)(b & 0x3fffffu) * (1.0 / 4194304.0);
     return m->normal_table[idx] + frac * m->normal_slope[idx];
+}
+
+static double rng_normal(const egr_plant_model_t *m, egr_plant_state_t *s)
+{
+    if (s->rng_have) {
+        s->rng_have = 0;
+        return normal_from_bits(m, s->rng_spare);
+    }
+    const uint64_t r = rng_next(s->rng);
+    s->rng_spare = (uint32_t)r;
+    s->rng_have = 1;
+    return normal_from_bits(m, (uint32_t)(r >> 32));
 }
 
 /* ---------- kinematics and torques */
@@ -288,6 +302,7 @@ int egr_plant_model_init(egr_plant_model_t *m, const egr_plant_params_t *p,
         for (int k = 0; k < 3; k++) m->Ad[r][k] = e[r][k];
         m->Bd[r][0] = e[r][3];
         m->Bd[r][1] = e[r][4];
+        m->Bd_duty[r] = e[r][3] * p->vbat_V;
     }
     for (int r = 0; r < 5; r++)
         for (int k = 0; k < 5; k++) a[r][k] *= substeps;
@@ -296,6 +311,7 @@ int egr_plant_model_init(egr_plant_model_t *m, const egr_plant_params_t *p,
         for (int k = 0; k < 3; k++) m->AdP[r][k] = e[r][k];
         m->BdP[r][0] = e[r][3];
         m->BdP[r][1] = e[r][4];
+        m->BdP_duty[r] = e[r][3] * p->vbat_V;
     }
     /* Bound on how far |w| can dip below the chord between its period end
      * values (|d2w/dt2| <= kt/J |di/dt|, |L di/dt| <= 2 vbat), times 4. */
@@ -304,6 +320,7 @@ int egr_plant_model_init(egr_plant_model_t *m, const egr_plant_params_t *p,
     m->fast_paths = 1;
     m->ai = exp(-m->h * p->R_ohm / p->L_H);
     m->bi = (1.0 - m->ai) / p->R_ohm;
+    m->bv = m->bi * p->vbat_V;
     m->ai_period = exp(-period_s * p->R_ohm / p->L_H);
     m->bi_period = (1.0 - m->ai_period) / p->R_ohm;
     m->bv_period = m->bi_period * p->vbat_V;
@@ -337,19 +354,19 @@ void egr_plant_state_init(const egr_plant_model_t *m, egr_plant_state_t *s,
 
 /* theta does not feed back into the linear part: Ad[.][2] = (0, 0, 1). */
 static inline void lin_step(const egr_plant_model_t *m, double i, double w, double th,
-                            double v, double tn, double out[3])
+                            double duty, double tn, double out[3])
 {
-    out[0] = m->Ad[0][0] * i + m->Ad[0][1] * w + m->Bd[0][0] * v + m->Bd[0][1] * tn;
-    out[1] = m->Ad[1][0] * i + m->Ad[1][1] * w + m->Bd[1][0] * v + m->Bd[1][1] * tn;
-    out[2] = th + m->Ad[2][0] * i + m->Ad[2][1] * w + m->Bd[2][0] * v + m->Bd[2][1] * tn;
+    out[0] = m->Ad[0][0] * i + m->Ad[0][1] * w + m->Bd_duty[0] * duty + m->Bd[0][1] * tn;
+    out[1] = m->Ad[1][0] * i + m->Ad[1][1] * w + m->Bd_duty[1] * duty + m->Bd[1][1] * tn;
+    out[2] = th + m->Ad[2][0] * i + m->Ad[2][1] * w + m->Bd_duty[2] * duty + m->Bd[2][1] * tn;
 }
 
 static inline void lin_period(const egr_plant_model_t *m, double i, double w, double th,
-                              double v, double tn, double out[3])
+                              double duty, double tn, double out[3])
 {
-    out[0] = m->AdP[0][0] * i + m->AdP[0][1] * w + m->BdP[0][0] * v + m->BdP[0][1] * tn;
-    out[1] = m->AdP[1][0] * i + m->AdP[1][1] * w + m->BdP[1][0] * v + m->BdP[1][1] * tn;
-    out[2] = th + m->AdP[2][0] * i + m->AdP[2][1] * w + m->BdP[2][0] * v + m->BdP[2][1] * tn;
+    out[0] = m->AdP[0][0] * i + m->AdP[0][1] * w + m->BdP_duty[0] * duty + m->BdP[0][1] * tn;
+    out[1] = m->AdP[1][0] * i + m->AdP[1][1] * w + m->BdP_duty[1] * duty + m->BdP[1][1] * tn;
+    out[2] = th + m->AdP[2][0] * i + m->AdP[2][1] * w + m->BdP_duty[2] * duty + m->BdP[2][1] * tn;
 }
 
 static int clamp_stops(const egr_plant_model_t *m, egr_plant_state_t *s)
@@ -364,7 +381,7 @@ static int clamp_stops(const egr_plant_model_t *m, egr_plant_state_t *s)
     return 1;
 }
 
-static void slip_substep(const egr_plant_model_t *m, egr_plant_state_t *s, double v, double tl)
+static void slip_substep(const egr_plant_model_t *m, egr_plant_state_t *s, double duty, double tl)
 {
     const double dir = (s->w > 0.0) ? 1.0 : (s->w < 0.0 ? -1.0 : (double)s->dir);
     const double tcol = m->p.spring_coulomb_Nm;
@@ -380,14 +397,14 @@ static void slip_substep(const egr_plant_model_t *m, egr_plant_state_t *s, doubl
              s->spring_el + s->dspring * dth + tl;
     } else {
         tn = dir * (stribeck_level(m, w0) + tcol * s->s_phi) + s->spring_el + tl;
-        lin_step(m, i0, w0, th0, v, tn, x1);
+        lin_step(m, i0, w0, th0, duty, tn, x1);
         double wm = 0.5 * (w0 + x1[1]);
         if (wm * dir < 0.0) wm = 0.0;
         double dth = 0.5 * (x1[2] - th0);
         tn = dir * (stribeck_level(m, wm) + tcol * (s->s_phi + s->c_phi * dth * m->inv_n)) +
              s->spring_el + s->dspring * dth + tl;
     }
-    lin_step(m, i0, w0, th0, v, tn, x1);
+    lin_step(m, i0, w0, th0, duty, tn, x1);
 
     s->i = x1[0];
     if (x1[1] * dir < 0.0) {
@@ -418,7 +435,7 @@ static void slip_substep(const egr_plant_model_t *m, egr_plant_state_t *s, doubl
  * every sub-step and the sub-step ZOHs compose into the period ZOH. The
  * spring torque, linear in theta to ~1e-6 over a period, is held at the
  * period midpoint. Returns 0, changing nothing, when the period is not such. */
-static int slide_period(const egr_plant_model_t *m, egr_plant_state_t *s, double v, double tl)
+static int slide_period(const egr_plant_model_t *m, egr_plant_state_t *s, double duty, double tl)
 {
     const double w0 = s->w, th0 = s->theta, dir = copysign(1.0, w0); /* w0 != 0 past the next line */
     if (w0 * dir < m->ws_fast) return 0;
@@ -435,7 +452,7 @@ static int slide_period(const egr_plant_model_t *m, egr_plant_state_t *s, double
              s->dspring * dth + tl;
     }
     double x1[3];
-    lin_period(m, s->i, w0, th0, v, tn, x1);
+    lin_period(m, s->i, w0, th0, duty, tn, x1);
     if (x1[1] * dir < m->ws_fast || x1[2] < 0.0 || x1[2] > m->theta_max) return 0;
     {
         const double xx = m->r_m * (m->cos_thL0 - s->c_phi) + m->x0_m;
@@ -454,7 +471,7 @@ static int slide_period(const egr_plant_model_t *m, egr_plant_state_t *s, double
     return 1;
 }
 
-static void stuck_substep(const egr_plant_model_t *m, egr_plant_state_t *s, double v, double tl)
+static void stuck_substep(const egr_plant_model_t *m, egr_plant_state_t *s, double duty, double tl)
 {
     double ta = m->p.kt_Nm_per_A * s->i - s->spring_el - tl;
     int at_lo = s->theta <= 0.0, at_hi = s->theta >= m->theta_max;
@@ -462,13 +479,13 @@ static void stuck_substep(const egr_plant_model_t *m, egr_plant_state_t *s, doub
         s->stuck = 0;
         s->dir = ta > 0 ? 1 : -1;
         s->slips++;
-        slip_substep(m, s, v, tl);
+        slip_substep(m, s, duty, tl);
         return;
     }
-    s->i = m->ai * s->i + m->bi * v;
+    s->i = m->ai * s->i + m->bv * duty;
 }
 
-static void lugre_substep(const egr_plant_model_t *m, egr_plant_state_t *s, double v, double tl)
+static void lugre_substep(const egr_plant_model_t *m, egr_plant_state_t *s, double duty, double tl)
 {
     const double tsc = m->p.spring_coulomb_Nm * s->s_phi;
     double w = s->w, th0 = s->theta;
@@ -478,7 +495,7 @@ static void lugre_substep(const egr_plant_model_t *m, egr_plant_state_t *s, doub
     double fb = s0 * z1 + m->p.lugre_sigma1_Nm_s_per_rad * (z1 - s->z) / m->h;
     s->z = z1;
     double x1[3];
-    lin_step(m, s->i, w, th0, v, fb + s->spring_el + tl, x1);
+    lin_step(m, s->i, w, th0, duty, fb + s->spring_el + tl, x1);
     s->i = x1[0];
     s->w = x1[1];
     s->theta = x1[2];
@@ -497,7 +514,6 @@ static void lugre_substep(const egr_plant_model_t *m, egr_plant_state_t *s, doub
 void egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s, double duty, double TL_Nm)
 {
     if (!(fabs(duty) <= 1.0)) duty = duty > 1.0 ? 1.0 : (duty < -1.0 ? -1.0 : 0.0); /* NaN: 0 */
-    const double v = duty * m->p.vbat_V;
     s->tl_Nm = TL_Nm;
     const int karnopp = m->p.friction_model != EGR_FRICTION_LUGRE;
     if (s->stuck && m->fast_paths && karnopp) {
@@ -519,15 +535,17 @@ void egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s, double dut
             s->i = i1;
             s->t += m->period_s;
             s->pos_filt_pct = s->pos_true_pct + m->pos_beta * (s->pos_filt_pct - s->pos_true_pct);
-            s->speed_filt = m->speed_beta * s->speed_filt;
+            /* decays to 0 while stuck: stop at 1e-200 rad/s, before the
+             * subnormals (each costs ~100 cycles, a held valve got 2.5x slower) */
+            s->speed_filt = fabs(s->speed_filt) > 1e-200 ? m->speed_beta * s->speed_filt : 0.0;
             return;
         }
     }
-    if (!(m->fast_paths && karnopp && !s->stuck && slide_period(m, s, v, TL_Nm))) {
+    if (!(m->fast_paths && karnopp && !s->stuck && slide_period(m, s, duty, TL_Nm))) {
         for (int k = 0; k < m->substeps; k++) {
-            if (!karnopp) lugre_substep(m, s, v, TL_Nm);
-            else if (s->stuck) stuck_substep(m, s, v, TL_Nm);
-            else slip_substep(m, s, v, TL_Nm);
+            if (!karnopp) lugre_substep(m, s, duty, TL_Nm);
+            else if (s->stuck) stuck_substep(m, s, duty, TL_Nm);
+            else slip_substep(m, s, duty, TL_Nm);
         }
     }
     /* keep the incremental sin/cos on the unit circle: a rotation drifts by
@@ -550,7 +568,7 @@ void egr_plant_sense(const egr_plant_model_t *m, egr_plant_state_t *s, egr_plant
     /* round half up: for x + 0.5 >= 0 the truncating conversion is floor(x + 0.5) */
     const double xr = x + 0.5;
     out->pos_adc = !(xr >= 0.5) ? 0u : (xr >= m->adc_max ? (uint16_t)m->adc_max : (uint16_t)(int32_t)xr);
-    double noise = p->current_noise_A > 0.0 ? p->current_noise_A * rng_normal(m, s->rng) : 0.0;
+    double noise = p->current_noise_A > 0.0 ? p->current_noise_A * rng_normal(m, s) : 0.0;
     /* i + 0.0 is i (but for the sign of a zero): no add on the loop's critical path */
     const double i = p->current_offset_A != 0.0 ? s->i + p->current_offset_A : s->i;
     out->current_meas_A = i + noise;
