@@ -123,15 +123,24 @@ void egrfw_ctrl_clear_flags(egrfw_ctrl_t *c, uint32_t mask)
     c->flags &= ~mask;
 }
 
+uint8_t egrfw_ctrl_reads_position(const egrfw_ctrl_t *c)
+{
+    return (uint8_t)(c->div_count == 0u);
+}
+
 void egrfw_ctrl_step(egrfw_ctrl_t *c, const egrfw_inputs_t *in, egrfw_outputs_t *out)
 {
     uint8_t safe;
+    /* the position is read (scaled and range-checked) on the position task's ticks only */
+    const uint8_t read_pos = egrfw_ctrl_reads_position(c);
 
     c->tick++;
-    c->pos_pct = (float)((int32_t)in->pos_adc - (int32_t)c->cfg.adc_at_0pct) * c->pct_per_count;
+    if (read_pos) {
+        c->pos_pct = (float)((int32_t)in->pos_adc - (int32_t)c->cfg.adc_at_0pct) * c->pct_per_count;
+    }
 
     /* ---- supervisor hook ---- */
-    safe = egrfw_supervisor_step(&c->sup, in, (uint8_t)(c->mode == EGRFW_MODE_CONVENTIONAL));
+    safe = egrfw_supervisor_step(&c->sup, in, (uint8_t)(c->mode == EGRFW_MODE_CONVENTIONAL), read_pos);
     c->flags |= c->sup.flags;
     if (safe) {
         c->flags |= (uint32_t)EGRFW_FLAG_SAFE_STATE;

@@ -19,13 +19,15 @@ void egrfw_supervisor_reset(egrfw_supervisor_t *s)
     s->safe = 0u;
 }
 
-uint8_t egrfw_supervisor_step(egrfw_supervisor_t *s, const egrfw_inputs_t *in, uint8_t need_speed)
+uint8_t egrfw_supervisor_step(egrfw_supervisor_t *s, const egrfw_inputs_t *in, uint8_t need_speed,
+                              uint8_t check_position)
 {
     uint32_t now = 0u;  /* the conditions present in this tick */
     uint8_t safe;
 
     /* adc_valid_min <= pos_adc <= adc_valid_max in one unsigned compare (min < max) */
-    if ((uint16_t)(in->pos_adc - s->cfg.adc_valid_min) > (uint16_t)(s->cfg.adc_valid_max - s->cfg.adc_valid_min)) {
+    if (check_position &&
+        (uint16_t)(in->pos_adc - s->cfg.adc_valid_min) > (uint16_t)(s->cfg.adc_valid_max - s->cfg.adc_valid_min)) {
         now |= (uint32_t)EGRFW_FLAG_POS_SENSOR_FAULT;
     }
     if (!egrfw_isfinite(in->current_A)) {

@@ -50,20 +50,40 @@ static void test_init_validation(void **state)
     assert_int_not_equal(egrfw_ctrl_init(&c, &cfg), EGRFW_OK);
 }
 
+/* Steps up to and including the next tick that reads the position. */
+static void step_until_read(egrfw_ctrl_t *c, const egrfw_inputs_t *in, egrfw_outputs_t *out)
+{
+    int k;
+    for (k = 0; k < 256 && !egrfw_ctrl_reads_position(c); k++) {
+        egrfw_ctrl_step(c, in, out);
+    }
+    assert_true(egrfw_ctrl_reads_position(c));
+    egrfw_ctrl_step(c, in, out);
+}
+
 static void test_adc_scaling(void **state)
 {
     egrfw_ctrl_t c;
     egrfw_inputs_t in = t_still_at(512u);
     egrfw_outputs_t out;
+    int k;
     (void)state;
     init_default(&c);
+    assert_true(egrfw_ctrl_reads_position(&c));
     egrfw_ctrl_step(&c, &in, &out);
     ASSERT_NEAR(c.pos_pct, 50.0f, 1e-5f);
+    /* read on the position task's ticks only: the next pos_divider - 1 ticks keep it */
     in.pos_adc = 12u;
+    for (k = 1; k < (int)c.cfg.pos_divider; k++) {
+        assert_false(egrfw_ctrl_reads_position(&c));
+        egrfw_ctrl_step(&c, &in, &out);
+        ASSERT_NEAR(c.pos_pct, 50.0f, 1e-5f);
+    }
+    assert_true(egrfw_ctrl_reads_position(&c));
     egrfw_ctrl_step(&c, &in, &out);
     ASSERT_NEAR(c.pos_pct, 0.0f, 1e-6f);
     in.pos_adc = 1012u;
-    egrfw_ctrl_step(&c, &in, &out);
+    step_until_read(&c, &in, &out);
     ASSERT_NEAR(c.pos_pct, 100.0f, 1e-4f);
 }
 
@@ -117,7 +137,7 @@ static void test_sensor_fault_latched(void **state)
         assert_int_equal(out.enable, 1);
         assert_true(out.duty > 0.0f);
         in.pos_adc = bad[b];
-        egrfw_ctrl_step(&c, &in, &out);
+        step_until_read(&c, &in, &out); /* the fault acts at the next position read */
         ASSERT_NEAR(out.duty, 0.0f, 0.0f);
         assert_int_equal(out.enable, 0);
         assert_true(c.flags & EGRFW_FLAG_POS_SENSOR_FAULT);

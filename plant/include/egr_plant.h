@@ -103,11 +103,13 @@ typedef struct {
     uint32_t rng_have;      /* 1: rng_spare holds a sample */
     int32_t slips;          /* stick-to-slip transitions so far */
     uint32_t kin_periods;   /* periods that moved sin/cos incrementally (renormalisation clock) */
-    /* Whole-period slide: spring and sin/cos at the previous period's start,
-     * valid while anchor_tag == kin_periods; a slide takes its torques from
-     * them by Taylor, so it does not wait for the exact sin/cos of its start. */
+    /* Whole-period slide: the spring and friction torques about the previous
+     * period's start a_theta, valid while anchor_tag == kin_periods, as Taylor
+     * coefficients in dd = theta - a_theta: elastic a_el + dd (a_dsp + dd a_d2h),
+     * Coulomb dir (a_e0 + a_e1 dd). A slide takes its torques from them, so it
+     * does not wait for the exact sin/cos of its start. */
     uint32_t anchor_tag;
-    double a_theta, a_el, a_dsp, a_d2, a_s, a_c;
+    double a_theta, a_el, a_dsp, a_d2h, a_e0, a_e1;
 } egr_plant_state_t;
 
 /* One sample of what the sensors show to the controller. */
@@ -145,6 +147,12 @@ void egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s,
 /* Sample the sensors (draws the current noise). */
 void egr_plant_sense(const egr_plant_model_t *m, egr_plant_state_t *s,
                      egr_plant_sensors_t *out);
+/* The same in two parts, for a loop that reads the position only when the
+ * firmware does (egrfw_ctrl_reads_position): the position ADC counts, and
+ * every other sensor (leaves out->pos_adc alone). */
+uint16_t egr_plant_position_adc(const egr_plant_model_t *m, const egr_plant_state_t *s);
+void egr_plant_sense_except_position(const egr_plant_model_t *m, egr_plant_state_t *s,
+                                     egr_plant_sensors_t *out);
 /* Store sample k of the record (state at the start of period k); every channel set. */
 void egr_plant_record(const egr_plant_model_t *m, const egr_plant_state_t *s,
                       const egr_plant_sensors_t *sens, const egr_plant_record_t *rec,

@@ -444,9 +444,8 @@ static int slide_period(const egr_plant_model_t *m, egr_plant_state_t *s, double
     if (s->anchor_tag == s->kin_periods) {
         /* 1.5 periods of travel from the anchor: the Taylor remainders are
          * ~1e-10 of the spring torque and ~1e-8 N m of its Coulomb part */
-        const double dd = th0 + dth - s->a_theta;
-        tn = dir * (m->p.Tc_Nm + tcol * (s->a_s + s->a_c * dd * m->inv_n)) +
-             s->a_el + dd * (s->a_dsp + 0.5 * dd * s->a_d2) + tl;
+        const double dd = th0 + (dth - s->a_theta); /* one add after theta: it is on the chain */
+        tn = dir * (s->a_e0 + s->a_e1 * dd) + (s->a_el + tl) + dd * (s->a_dsp + dd * s->a_d2h);
     } else {
         tn = dir * (m->p.Tc_Nm + tcol * (s->s_phi + s->c_phi * dth * m->inv_n)) + s->spring_el +
              s->dspring * dth + tl;
@@ -459,9 +458,10 @@ static int slide_period(const egr_plant_model_t *m, egr_plant_state_t *s, double
         s->a_theta = th0;
         s->a_el = s->spring_el;
         s->a_dsp = s->dspring;
-        s->a_d2 = m->spring_gain * m->inv_n * m->inv_n * s->s_phi * (3.0 * m->r_m * s->c_phi - xx);
-        s->a_s = s->s_phi;
-        s->a_c = s->c_phi;
+        /* the Taylor coefficients folded here, off the next period's theta chain */
+        s->a_d2h = 0.5 * m->spring_gain * m->inv_n * m->inv_n * s->s_phi * (3.0 * m->r_m * s->c_phi - xx);
+        s->a_e0 = m->p.Tc_Nm + tcol * s->s_phi;
+        s->a_e1 = tcol * s->c_phi * m->inv_n;
         s->anchor_tag = s->kin_periods + 1u;
     }
     s->i = x1[0];
@@ -561,19 +561,29 @@ void egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s, double dut
     s->speed_filt = s->w + m->speed_beta * (s->speed_filt - s->w);
 }
 
-void egr_plant_sense(const egr_plant_model_t *m, egr_plant_state_t *s, egr_plant_sensors_t *out)
+uint16_t egr_plant_position_adc(const egr_plant_model_t *m, const egr_plant_state_t *s)
 {
-    const egr_plant_params_t *p = &m->p;
-    double x = m->adc_at_0pct + m->adc_per_pct * s->pos_filt_pct;
+    const double x = m->adc_at_0pct + m->adc_per_pct * s->pos_filt_pct;
     /* round half up: for x + 0.5 >= 0 the truncating conversion is floor(x + 0.5) */
     const double xr = x + 0.5;
-    out->pos_adc = !(xr >= 0.5) ? 0u : (xr >= m->adc_max ? (uint16_t)m->adc_max : (uint16_t)(int32_t)xr);
+    return !(xr >= 0.5) ? 0u : (xr >= m->adc_max ? (uint16_t)m->adc_max : (uint16_t)(int32_t)xr);
+}
+
+void egr_plant_sense_except_position(const egr_plant_model_t *m, egr_plant_state_t *s, egr_plant_sensors_t *out)
+{
+    const egr_plant_params_t *p = &m->p;
     double noise = p->current_noise_A > 0.0 ? p->current_noise_A * rng_normal(m, s) : 0.0;
     /* i + 0.0 is i (but for the sign of a zero): no add on the loop's critical path */
     const double i = p->current_offset_A != 0.0 ? s->i + p->current_offset_A : s->i;
     out->current_meas_A = i + noise;
     out->vbat_V = p->vbat_V; /* an ideal supply: egr_sil_run relies on it being constant */
     out->speed_meas_radps = s->speed_filt;
+}
+
+void egr_plant_sense(const egr_plant_model_t *m, egr_plant_state_t *s, egr_plant_sensors_t *out)
+{
+    out->pos_adc = egr_plant_position_adc(m, s);
+    egr_plant_sense_except_position(m, s, out);
 }
 
 /* Friction and spring torque at the state's instant. Only records need them,

@@ -31,7 +31,7 @@ typedef struct {
  * both records NULL (nothing recorded) or both with every channel set. */
 typedef struct {
     double *setpoint_pct;         /* active (clamped) setpoint in the firmware */
-    double *pos_fw_pct;           /* position as the firmware reads it */
+    double *pos_fw_pct;           /* position as the firmware last read it (position task, 2 kHz) */
     double *i_ref_A;
     double *duty;
     uint32_t *flags;

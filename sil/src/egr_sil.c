@@ -39,9 +39,12 @@ __attribute__((flatten)) int egr_sil_run(const egr_plant_model_t *m, egr_plant_s
     /* Period k samples the sensors at the end of period k - 1's plant step:
      * the fresh current goes to the firmware without a round trip through
      * memory (the loop is bound by the latency of current -> duty -> current). */
-    if (n) egr_plant_sense(m, s, &sens);
+    if (n) egr_plant_sense_except_position(m, s, &sens);
+    fin.pos_adc = egr_plant_position_adc(m, s);
     for (size_t k = 0; k < n; k++) {
-        fin.pos_adc = (k >= fault_from) ? fault_value : sens.pos_adc;
+        if (egrfw_ctrl_reads_position(c)) { /* the position only when the firmware reads it */
+            fin.pos_adc = (k >= fault_from) ? fault_value : egr_plant_position_adc(m, s);
+        }
         fin.current_A = (float)sens.current_meas_A;
         fin.speed_radps = (float)sens.speed_meas_radps;
         if (k == sp_next) {
@@ -52,11 +55,12 @@ __attribute__((flatten)) int egr_sil_run(const egr_plant_model_t *m, egr_plant_s
         egrfw_ctrl_step(c, &fin, &fout);
         if (k == next_rec) {
             next_rec += every;
+            sens.pos_adc = egr_plant_position_adc(m, s); /* the sensor, fault injection aside */
             record_fw(c, &fout, frec, j);
             egr_plant_record(m, s, &sens, prec, j++);
         }
         egr_plant_step(m, s, fout.enable ? (double)fout.duty : 0.0, load ? load[k] : 0.0);
-        if (k + 1 < n) egr_plant_sense(m, s, &sens);
+        if (k + 1 < n) egr_plant_sense_except_position(m, s, &sens);
     }
     return 0;
 }

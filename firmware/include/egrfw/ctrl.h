@@ -1,10 +1,14 @@
 /* egrfw/ctrl.h - top-level valve controller, stepped at 20 kHz.
  *
  * Each egrfw_ctrl_step():
- *   1. converts the position ADC to % (adc_at_0pct -> 0 %, adc_at_100pct -> 100 %),
+ *   1. on the position task's ticks (every pos_divider-th, the first step
+ *      included; egrfw_ctrl_reads_position says which) reads the position ADC:
+ *      to % (adc_at_0pct -> 0 %, adc_at_100pct -> 100 %) and range-checked;
+ *      on the other ticks in->pos_adc is not read, so the HAL may sample the
+ *      position only at the task rate,
  *   2. runs the supervisor (sensor range latch, safe-state decision),
- *   3. on every pos_divider-th tick (the first step included) runs the selected
- *      position controller; its fresh i_ref is used in the same tick,
+ *   3. on those ticks runs the selected position controller; its fresh i_ref
+ *      is used in the same tick,
  *   4. runs the current loop and writes duty/enable.
  * All telemetry is plain fields of egrfw_ctrl_t (pos_pct, setpoint_pct,
  * i_ref_A, duty, flags, mode, ki_eff, in_band, ...).
@@ -60,7 +64,7 @@ typedef struct {
     egrfw_precision_t prec;
     float pct_per_count;          /* ADC scaling */
     /* telemetry */
-    float pos_pct;                /* measured position, % */
+    float pos_pct;                /* measured position at the last position-task tick, % */
     float setpoint_pct;           /* active (clamped) setpoint, % */
     float i_ref_ext_A;            /* external current reference (mode CURRENT) */
     float i_ref_pos_A;            /* last output of the position controller, A */
@@ -93,6 +97,8 @@ void egrfw_ctrl_set_setpoint(egrfw_ctrl_t *c, float pct);
 void egrfw_ctrl_set_current_ref(egrfw_ctrl_t *c, float amps);
 /* Clears event flags; the latched POS_SENSOR_FAULT is only cleared by reset. */
 void egrfw_ctrl_clear_flags(egrfw_ctrl_t *c, uint32_t mask);
+/* 1 if the next egrfw_ctrl_step reads in->pos_adc (a position-task tick). */
+uint8_t egrfw_ctrl_reads_position(const egrfw_ctrl_t *c);
 /* The 20 kHz step. */
 void egrfw_ctrl_step(egrfw_ctrl_t *c, const egrfw_inputs_t *in, egrfw_outputs_t *out);
 

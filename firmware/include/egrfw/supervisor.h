@@ -40,6 +40,8 @@ void egrfw_supervisor_reset(egrfw_supervisor_t *s);
  * uses the speed sensor. Returns 1 if the safe state is required this tick.
  * POS_SENSOR_FAULT latches (safe until reset); the other conditions force the
  * safe state only while present (their flag bits stay set until reset). */
-uint8_t egrfw_supervisor_step(egrfw_supervisor_t *s, const egrfw_inputs_t *in, uint8_t need_speed);
+/* check_position: range-check in->pos_adc in this tick (the ticks the position is read). */
+uint8_t egrfw_supervisor_step(egrfw_supervisor_t *s, const egrfw_inputs_t *in, uint8_t need_speed,
+                              uint8_t check_position);
 
 #endif /* EGRFW_SUPERVISOR_H */
