@@ -53,10 +53,12 @@ void egrfw_ctrl_cfg_default(egrfw_ctrl_cfg_t *cfg)
     cfg->precision.pulse_k_init = 0.005f;
     cfg->precision.pulse_w_max = 60u;
     cfg->precision.lag_s = 1.6e-3f;    /* sensor lag + half a position period + 0.35 ms margin */
+    cfg->precision.lag_learn = 0.5f;   /* sensor lag learned from the EMF speed, per move */
+    cfg->precision.lag_off_s = 0.15e-3f;
     cfg->precision.brk_open_A = 10.7f;
     cfg->precision.brk_close_A = 10.7f;
     cfg->precision.coulomb_A = 0.8f;
-    cfg->precision.a_brake_pct_s2 = 6.0e4f;
+    cfg->precision.a_brake_pct_s2 = 8.0e4f;  /* 6e4 before the lag was learned */
     cfg->precision.a_brake_min_pct_s2 = 1.0e4f;
     cfg->precision.acc_v_pct_s = 300.0f;
     cfg->precision.acc_gain = 0.35f;

@@ -33,7 +33,8 @@ int egrfw_precision_init(egrfw_precision_t *p, const egrfw_precision_cfg_t *cfg)
         !egrfw_is_pos(cfg->acc_v_pct_s) || !egrfw_is_pos(cfg->acc_gain) || !egrfw_is_pos(cfg->jk_A_per_pct_s2) ||
         !(cfg->a_far_gain >= 0.0f) || !(cfg->e_knee_pct >= 0.0f) ||
         !egrfw_is_pos(cfg->a_brake_min_pct_s2) || cfg->a_brake_min_pct_s2 > cfg->a_brake_pct_s2 ||
-        !egrfw_is_nonneg(cfg->lag_s) || !egrfw_is_nonneg(cfg->coulomb_A) ||
+        !egrfw_is_nonneg(cfg->lag_s) || !egrfw_in_range(cfg->lag_learn, 0.0f, 1.0f) ||
+        !egrfw_isfinite(cfg->lag_off_s) || !egrfw_is_nonneg(cfg->coulomb_A) ||
         !egrfw_is_nonneg(cfg->brk_open_A) || !egrfw_is_nonneg(cfg->brk_close_A) || cfg->pulse_ticks < 1u ||
         cfg->pulse_ticks > 30u || cfg->settle_ticks < 1u || cfg->pulse_w_max < cfg->pulse_ticks ||
         cfg->pulse_w_max > 127u || !egrfw_is_nonneg(cfg->R_ohm) ||
@@ -55,8 +56,9 @@ void egrfw_precision_reset(egrfw_precision_t *p)
     p->y1 = 0.0f;
     p->y2 = 0.0f;
     p->v_hat = 0.0f;
-    p->x_est = 0.0f;
-    p->e = 0.0f;
+    p->x_est = 0.0f;  /* (e: written by every step before it is read) */
+    p->lag = p->cfg.lag_s;
+    p->lg_n = 0u;
     p->ref_last = 0.0f;
     p->pulse_A[0] = p->cfg.pulse_init_A;
     p->pulse_A[1] = p->cfg.pulse_init_A;
@@ -154,6 +156,7 @@ float egrfw_precision_step(egrfw_precision_t *p, float ref_pct, float pos_pct)
     float e_meas;
     float ae;
     float i;
+    float dy;
 
     if (!p->started) {
         p->y1 = pos_pct;
@@ -163,7 +166,7 @@ float egrfw_precision_step(egrfw_precision_t *p, float ref_pct, float pos_pct)
     }
     /* speed and lag-compensated position from the counts only */
     {
-        const float dy = (pos_pct - p->y2) / (2.0f * c->ts_s);
+        dy = (pos_pct - p->y2) / (2.0f * c->ts_s);
         p->v_hat += c->v_filt * (dy - p->v_hat);
     }
     if (pos_pct == p->y1) {
@@ -178,7 +181,7 @@ float egrfw_precision_step(egrfw_precision_t *p, float ref_pct, float pos_pct)
     }
     p->y2 = p->y1;
     p->y1 = pos_pct;
-    p->x_est = pos_pct + c->lag_s * p->v_hat;
+    p->x_est = pos_pct + p->lag * p->v_hat;
     p->e = ref_pct - p->x_est;
     e_meas = ref_pct - pos_pct;
     ae = egrfw_absf(p->e);
@@ -243,6 +246,38 @@ float egrfw_precision_step(egrfw_precision_t *p, float ref_pct, float pos_pct)
             }
         }
         p->v_emf_last = vs;
+        /* sensor lag from the EMF speed (scale k unknown): from rest, a first-order lag gives
+         * k S = (y - y0) + lag dy/dt, S the EMF displacement; least squares in (k, lag) over the
+         * move, the centred dy/dt at the previous sample */
+        if (p->emf_on != 1u || p->still >= 2u) {
+            /* the motion from rest ended (stopped, or the next move): fit it */
+            const float *m = p->lg;
+            const float det = m[0] * m[2] - m[1] * m[1];
+            if (p->lg_n >= 10u && det > 0.0f) {
+                p->lag = egrfw_clampf(p->lag + c->lag_learn * ((m[1] * m[3] - m[0] * m[4]) / det + c->lag_off_s - p->lag),
+                                      0.0f, 2.0f * c->lag_s);
+            }
+            p->lg_n = 0u;
+            p->lg[0] = 0.0f;
+            p->lg[1] = 0.0f;
+            p->lg[2] = 0.0f;
+            p->lg[3] = 0.0f;
+            p->lg[4] = 0.0f;
+            p->lg[5] = 0.0f;
+            p->lg[6] = pos_pct;
+        } else if (p->lg_n < 200u) {
+            const float sv = p->lg[5];
+            const float dyv = p->y2 - p->lg[6];
+            p->lg[0] += sv * sv;
+            p->lg[1] += sv * dy;
+            p->lg[2] += dy * dy;
+            p->lg[3] += sv * dyv;
+            p->lg[4] += dy * dyv;
+            p->lg[5] += vs * c->ts_s;
+            p->lg_n++;
+        } else {
+            /* window full */
+        }
         if (p->still >= 2u) {
             /* stuck: at least the learned breakaway, plus a ramp while it holds */
             float mag = (u * s > 0.0f) ? egrfw_absf(u) : 0.0f;

@@ -32,8 +32,13 @@
  *          Count-based speed (lag compensation, SETTLE, stop checks): filtered two-sample
  *          difference of the measured
  *          position; the sensor lag is compensated, x_est = y + lag*v_hat
- *          (exact for a first-order lag; lag_s is set to the slow end of the production
- *          spread, see egrctl.tuning.precision_lag_s). The braking deceleration is scaled
+ *          (exact for a first-order lag). lag starts at lag_s (egrctl.tuning.precision_lag_s)
+ *          and is learned from the EMF speed: a first-order lag gives, from rest,
+ *          k S = (y - y0) + tau dy/dt (S the EMF displacement, k its unknown scale: kt, R);
+ *          least squares in (k, tau) over each motion from rest in MOVE (centred dy/dt), fitted
+ *          when the valve stops or the next move starts, lag += lag_learn (tau + lag_off_s - lag)
+ *          within 0..2 lag_s (the EMF filter makes tau read ~0.2 ms short of the sensor lag;
+ *          lag_off_s is what the approach wants on top). The braking deceleration is scaled
  *          from the acceleration measured at the start of the move, by the
  *          kinematic gain (table kin) at the target over that at the start.
  *  - SETTLE: spring feed-forward plus speed damping (2 kv v_hat; no friction current, no
@@ -78,6 +83,8 @@ typedef struct {
     float emf_filt;              /* back-EMF observer filter coefficient per fast tick, (0, 1]; 0: off */
     float pulse_k_init;          /* initial pulse displacement model k: moved % = k * width^2 (fast ticks) */
     float lag_s;                 /* position sensor lag, 1e-3 s */
+    float lag_learn;             /* sensor lag learning weight per motion from rest (0: lag_s only), [0, 1] */
+    float lag_off_s;             /* compensated delay = fitted sensor lag + lag_off_s, s (finite) */
     float brk_open_A;            /* breakaway above the elastic spring, opening, A-eq */
     float brk_close_A;           /* the same, closing */
     float coulomb_A;             /* Coulomb friction, A-eq */
@@ -114,6 +121,9 @@ typedef struct {
     float y2;
     float v_hat;                 /* estimated speed, %/s */
     float x_est;                 /* lag-compensated position, % */
+    float lag;                   /* compensated delay, s (lag_s, learned when lag_learn > 0) */
+    float lg[7];                 /* lag fit from rest: sums of S^2, S dy/dt, (dy/dt)^2, S (y - y0), dy/dt (y - y0);
+                                  * [5] S (EMF displacement, %), [6] y0 (measured position at rest, %) */
     float e;                     /* error of the last step (on x_est), % */
     float ref_last;              /* set point of the last step, % */
     float pulse_A[2];            /* adapted P_dir: [0] opening, [1] closing */
@@ -147,6 +157,7 @@ typedef struct {
     uint8_t misses;              /* consecutive pulses that did not move (faster adaptation) */
     uint8_t pulse_ticks;         /* half-width of the running pulse */
     uint8_t pulse_sat;           /* 1 if the running pulse hit |duty| = 1 */
+    uint8_t lg_n;                /* lag fit: samples since the valve was last at rest in MOVE */
     uint8_t emf_on;              /* EMF observer running (3, 2: its first ticks), see egrfw_precision_emf */
 } egrfw_precision_t;
 
