@@ -59,9 +59,8 @@ void egrfw_ctrl_cfg_default(egrfw_ctrl_cfg_t *cfg)
     cfg->precision.brk_close_A = 10.7f;
     cfg->precision.coulomb_A = 0.8f;
     cfg->precision.a_brake_pct_s2 = 8.0e4f;  /* 6e4 before the lag was learned */
-    cfg->precision.a_brake_min_pct_s2 = 1.0e4f;
+    cfg->precision.ab_frac = 0.2f;       /* of (i_max +- spring) / learned inertia */
     cfg->precision.acc_v_pct_s = 300.0f;
-    cfg->precision.acc_gain = 0.35f;
     cfg->precision.jk_A_per_pct_s2 = 3.3e-5f;  /* the default valve; set from the valve file by the host tools */
     cfg->precision.v_max_pct_s = 2000.0f;
     cfg->precision.a_far_gain = 4.0f;

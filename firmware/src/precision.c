@@ -30,9 +30,8 @@ int egrfw_precision_init(egrfw_precision_t *p, const egrfw_precision_cfg_t *cfg)
         !egrfw_isfinite(cfg->pulse_max_A) || !(cfg->pulse_min_A <= cfg->pulse_init_A) ||
         !(cfg->pulse_init_A <= cfg->pulse_max_A) || !egrfw_is_nonneg(cfg->pulse_up_A) ||
         !egrfw_is_nonneg(cfg->pulse_down_A) || !egrfw_is_nonneg(cfg->brk_ramp_A_per_s) ||
-        !egrfw_is_pos(cfg->acc_v_pct_s) || !egrfw_is_pos(cfg->acc_gain) || !egrfw_is_pos(cfg->jk_A_per_pct_s2) ||
+        !egrfw_is_pos(cfg->acc_v_pct_s) || !egrfw_is_pos(cfg->ab_frac) || !egrfw_is_pos(cfg->jk_A_per_pct_s2) ||
         !(cfg->a_far_gain >= 0.0f) || !(cfg->e_knee_pct >= 0.0f) ||
-        !egrfw_is_pos(cfg->a_brake_min_pct_s2) || cfg->a_brake_min_pct_s2 > cfg->a_brake_pct_s2 ||
         !egrfw_is_nonneg(cfg->lag_s) || !egrfw_in_range(cfg->lag_learn, 0.0f, 1.0f) ||
         !egrfw_isfinite(cfg->lag_off_s) || !egrfw_is_nonneg(cfg->coulomb_A) ||
         !egrfw_is_nonneg(cfg->brk_open_A) || !egrfw_is_nonneg(cfg->brk_close_A) || cfg->pulse_ticks < 1u ||
@@ -66,9 +65,6 @@ void egrfw_precision_reset(egrfw_precision_t *p)
     p->brk_A[1] = p->cfg.brk_close_A;
     p->brk_bump_A = 0.0f;
     p->brk_last_A = 0.0f;
-    p->a_brake = p->cfg.a_brake_pct_s2;
-    p->acc_ticks = 0u;
-    p->acc_x0 = 0.0f;
     p->pulse_y0 = 0.0f;
     p->pulse_e0 = 0.0f;
     p->pulse_duty = 0.0f;
@@ -198,13 +194,16 @@ float egrfw_precision_step(egrfw_precision_t *p, float ref_pct, float pos_pct)
     switch (p->phase) {
     case EGRFW_PREC_MOVE: {
         const float s = (p->e >= 0.0f) ? 1.0f : -1.0f;
-        const float ab = p->a_brake * egrfw_prec_tab(&c->kin, ref_pct);
+        const float ff = (s > 0.0f) ? egrfw_prec_tab(&c->ff_open, p->x_est) : egrfw_prec_tab(&c->ff_close, p->x_est);
+        /* braking deceleration at kin = 1: ab_frac of what i_max gives against (closing) or with
+         * (opening) the spring through the learned inertia, at most a_brake */
+        const float ab = egrfw_minf(c->a_brake_pct_s2, c->ab_frac * (c->i_max_A + s * ff) / p->jk) *
+                         egrfw_prec_tab(&c->kin, ref_pct);
         /* braking parabola, (1 + a_far_gain) times steeper beyond e_knee from the target: the
          * far part of the approach brakes harder, the last e_knee gently (lag and inertia
          * tolerance): v^2 = 2 ab (|e| + a_far_gain max(|e| - e_knee, 0)) */
         const float vr = s * egrfw_minf(c->v_max_pct_s,
                                         egrfw_prec_sqrt(2.0f * ab * (ae + c->a_far_gain * egrfw_maxf(ae - c->e_knee_pct, 0.0f))));
-        const float ff = (s > 0.0f) ? egrfw_prec_tab(&c->ff_open, p->x_est) : egrfw_prec_tab(&c->ff_close, p->x_est);
         /* speed for the speed law: lag-free from the back-EMF observer once it runs, else
          * from the counts */
         const float kx = egrfw_maxf(egrfw_prec_tab(&c->kin, p->x_est), 0.1f);
@@ -285,20 +284,6 @@ float egrfw_precision_step(egrfw_precision_t *p, float ref_pct, float pos_pct)
             u = s * egrfw_minf(mag, 2.0f * c->i_max_A);
             p->brk_last_A = egrfw_absf(u);
             p->brk_bump_A = egrfw_minf(p->brk_bump_A + c->brk_ramp_A_per_s * c->ts_s, c->i_max_A);
-        } else if (p->acc_ticks > 0u) {
-            /* accelerating from a stop: time to reach acc_v_pct_s gives the valve's
-             * acceleration; braking is scaled from it (heavier valve: earlier braking) */
-            p->acc_ticks++;
-            if (p->v_hat * s >= c->acc_v_pct_s) {
-                const float acc = c->acc_v_pct_s / ((float)(p->acc_ticks - 1u) * c->ts_s);
-                const float k0 = egrfw_maxf(egrfw_prec_tab(&c->kin, p->acc_x0), 0.1f);
-                p->a_brake = egrfw_clampf(c->acc_gain * acc / k0, c->a_brake_min_pct_s2, c->a_brake_pct_s2);
-                p->acc_ticks = 0u;
-            } else if (p->acc_ticks > 40u || p->v_hat * s < 0.0f) {
-                p->acc_ticks = 0u;
-            } else {
-                /* still accelerating */
-            }
         }
         if (p->still < 2u && p->brk_bump_A > 0.0f) {
             /* broke away: learn the preload that worked; the counts show motion
@@ -306,8 +291,6 @@ float egrfw_precision_step(egrfw_precision_t *p, float ref_pct, float pos_pct)
             const float margin = 0.3f + 2.0e-3f * c->brk_ramp_A_per_s;
             p->brk_A[dir] = egrfw_clampf(p->brk_last_A - margin, 0.5f * c->brk_open_A, c->i_max_A);
             p->brk_bump_A = 0.0f;
-            p->acc_ticks = (ae > 4.0f * c->e_move_pct) ? 1u : 0u;
-            p->acc_x0 = pos_pct;
         }
         p->ff_A = ff;
         i = ff + u;

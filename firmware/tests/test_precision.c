@@ -35,7 +35,7 @@ static void test_init_rejects_bad_params(void **state)
     c.kin.n = 0u;
     assert_int_equal(egrfw_precision_init(&p, &c), EGRFW_ERR_PARAM);
     c = cfg_default();
-    c.a_brake_min_pct_s2 = 2.0f * c.a_brake_pct_s2;
+    c.ab_frac = 0.0f;
     assert_int_equal(egrfw_precision_init(&p, &c), EGRFW_ERR_PARAM);
     c = cfg_default();
     c.kv_A_per_pct_s = -1.0f;

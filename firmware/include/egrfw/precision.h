@@ -7,7 +7,9 @@
  * Structure (phase in egrfw_precision_t.phase):
  *  - MOVE  (|e| > e_move_pct): time-optimal-ish approach. A speed reference on the
  *          braking parabola v_ref^2 = 2 ab (|e| + a_far_gain max(|e| - e_knee_pct, 0)),
- *          |v_ref| <= v_max (ab = a_brake * kin(target); steeper far from the target, gentle
+ *          |v_ref| <= v_max (ab = min(a_brake, ab_frac (i_max + s ff) / jk) * kin(target): a
+ *          fraction of the deceleration full reverse current gives with (opening) or against
+ *          (closing, s = -1) the spring through the learned inertia; steeper far from the target, gentle
  *          over the last e_knee_pct) is tracked by a P speed law on the estimated speed,
  *          with the directional spring feed-forward and Coulomb compensation. When the
  *          valve runs faster than the parabola, the deceleration it asks for is fed forward
@@ -38,9 +40,7 @@
  *          least squares in (k, tau) over each motion from rest in MOVE (centred dy/dt), fitted
  *          when the valve stops or the next move starts, lag += lag_learn (tau + lag_off_s - lag)
  *          within 0..2 lag_s (the EMF filter makes tau read ~0.2 ms short of the sensor lag;
- *          lag_off_s is what the approach wants on top). The braking deceleration is scaled
- *          from the acceleration measured at the start of the move, by the
- *          kinematic gain (table kin) at the target over that at the start.
+ *          lag_off_s is what the approach wants on top).
  *  - SETTLE: spring feed-forward plus speed damping (2 kv v_hat; no friction current, no
  *          integration) until the counts have not changed for settle_ticks samples (half
  *          that when |e| > 2.5 hold_band_pct, outside the settling band); then
@@ -89,10 +89,8 @@ typedef struct {
     float brk_close_A;           /* the same, closing */
     float coulomb_A;             /* Coulomb friction, A-eq */
     float a_brake_pct_s2;        /* braking deceleration of the approach parabola (the maximum), %/s^2 */
-    float a_brake_min_pct_s2;    /* lower limit of the adapted braking deceleration, %/s^2 */
-    float acc_v_pct_s;           /* acceleration measurement: time from breakaway to this speed; also
-                                  * the least speed gained (at kin = 1) for an inertia estimate */
-    float acc_gain;              /* adapted braking deceleration = acc_gain * measured acceleration */
+    float ab_frac;               /* braking deceleration: this fraction of (i_max +- spring) / jk, > 0 */
+    float acc_v_pct_s;           /* the least speed gained (at kin = 1) for an inertia estimate, %/s */
     float jk_A_per_pct_s2;       /* inertia in current units, A per %/s^2 at kin = 1: J/(kt * max d%/dtheta) */
     float v_max_pct_s;           /* speed reference limit, %/s */
     float a_far_gain;            /* extra braking parabola beyond e_knee_pct: a_far_gain * a_brake */
@@ -130,8 +128,6 @@ typedef struct {
     float brk_A[2];              /* learned breakaway preload per direction, A */
     float brk_bump_A;            /* ramp added while stuck in MOVE, A */
     float brk_last_A;            /* |preload| of the last stuck MOVE sample, A */
-    float a_brake;               /* adapted braking deceleration at kin = 1, %/s^2 */
-    float acc_x0;                /* position where the acceleration measurement started, % */
     float pulse_y0;              /* measured position when the pulse was fired */
     float pulse_e0;              /* |error| when the pulse was fired */
     float pulse_duty;            /* duty magnitude of the running pulse (the L di/dt part) */
@@ -148,7 +144,6 @@ typedef struct {
     uint32_t pulses;             /* pulses fired since reset */
     uint16_t still;              /* consecutive samples with unchanged counts */
     uint16_t far;                /* consecutive HOLD samples out of band */
-    uint16_t acc_ticks;          /* >0: measuring the acceleration of this move (samples since breakaway + 1) */
     uint8_t phase;               /* EGRFW_PREC_* */
     uint8_t pulse_dir;           /* 0 opening, 1 closing */
     uint8_t pulse_pending;       /* 1: evaluate the pulse at the next stop */
