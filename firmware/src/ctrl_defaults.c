@@ -59,7 +59,7 @@ void egrfw_ctrl_cfg_default(egrfw_ctrl_cfg_t *cfg)
     cfg->precision.brk_close_A = 10.7f;
     cfg->precision.coulomb_A = 0.8f;
     cfg->precision.a_brake_pct_s2 = 8.0e4f;  /* 6e4 before the lag was learned */
-    cfg->precision.ab_frac = 0.2f;       /* of (i_max +- spring) / learned inertia */
+    cfg->precision.ab_frac = 0.22f;      /* of (i_max +- spring) / learned inertia (0.15: -5 points) */
     cfg->precision.acc_v_pct_s = 300.0f;
     cfg->precision.jk_A_per_pct_s2 = 3.3e-5f;  /* the default valve; set from the valve file by the host tools */
     cfg->precision.v_max_pct_s = 2000.0f;
