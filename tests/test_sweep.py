@@ -109,6 +109,7 @@ def test_mini_sweep_pass_rates(mini):
         ):
             assert k in c
         assert set(c["worst_abs_error_pct"]) == {"p50", "p95", "p99", "max"}
+        assert 0 <= c["n_settled_holds"] <= 12 * 10
         # every variant that cannot start a move cannot break away everywhere either
         assert c["n_cannot_start_every_move"] <= c["n_cannot_break_away_everywhere"]
     # summary.json says what its break-away keys mean
@@ -131,6 +132,9 @@ def test_mini_sweep_pass_rates(mini):
     assert summ["conventional"]["pass_rate"] == 0.0
     assert summ["proposed"]["pass_rate"] == 0.0
     assert summ["proposed"]["hunting_rate"] >= 0.9
+    # a passing variant settles on all 10 holds; the hunting proposed controller on few
+    assert summ["precision"]["n_settled_holds"] >= round(12 * 10 * summ["precision"]["pass_rate"])
+    assert summ["proposed"]["n_settled_holds"] < summ["precision"]["n_settled_holds"]
     # precision: far smaller errors and hunting, and a real pass rate. On this fixed draw it passes
     # 12 of 12 (91.6 % of the 500-variant seed-0 sweep in mode a); assert 9 of 12 as the margin.
     assert summ["precision"]["pass_rate"] >= 9 / 12

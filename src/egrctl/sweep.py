@@ -64,6 +64,7 @@ DEFINITIONS = {
     "pass_rate_can_start_every_move": "pass rate excluding only the variants without can_start_every_move",
     "breakaway_shortfall_Nm": "per variant: largest opening break-away torque minus kt i_max over the hold levels (> 0: short)",
     "start_shortfall_Nm": "per variant: the same over the starts of the opening moves only",
+    "n_settled_holds": "holds with a settling time (not hunting, inside the band at the end): what the settling percentiles cover",
 }
 
 
@@ -299,6 +300,7 @@ def summarize(results: list[dict[str, Any]], controllers: tuple[str, ...]) -> di
             "pass_rate_can_start_every_move": _pass_rate(startable),
             "worst_abs_error_pct": _pcts(errs),
             "settling_time_s": _pcts(settle),
+            "n_settled_holds": len(settle),  # what the settling percentiles cover (hunting holds have none)
             "settling_over_limit": _pcts([x for x in ratio if math.isfinite(x)]),
             "unsettled_hold_rate": (sum(1 for x in ratio if not math.isfinite(x)) / holds) if holds else None,
             "hunting_rate": hunting_variants / n if n else None,
