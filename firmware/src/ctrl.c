@@ -157,7 +157,7 @@ void egrfw_ctrl_step(egrfw_ctrl_t *c, const egrfw_inputs_t *in, egrfw_outputs_t 
     }
 
     /* ---- position task (every pos_divider-th tick, first active tick included) ---- */
-    if (c->div_count == 0u && c->mode != EGRFW_MODE_CURRENT) {
+    if (read_pos && c->mode != EGRFW_MODE_CURRENT) {
         if (c->mode == EGRFW_MODE_CONVENTIONAL) {
             float ff = 0.0f;
             if (c->cfg.cascade.ff_enable) {  /* an empty table gives 0 */

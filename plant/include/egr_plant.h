@@ -70,8 +70,8 @@ typedef struct {
     double ws_fast;         /* |w| above which a whole period slides at the Coulomb level */
     int32_t fast_paths;     /* 1 (default): whole-period stuck and sliding shortcuts; 0: every sub-step */
     double ai, bi;          /* stuck current update: i' = ai i + bi v */
-    double ai_period, bi_period; /* the same over a whole period */
-    double bv, bv_period;        /* bi * vbat_V, bi_period * vbat_V: the stuck current from the duty */
+    double ai_period;       /* ai over a whole period */
+    double bv, bv_period;        /* bi * vbat_V and its whole-period value: the stuck current from the duty */
     double pos_beta, speed_beta; /* per-period first-order lag factors */
     double adc_max, adc_per_pct, pct_per_adc;
     double adc_at_0pct;     /* pos_adc_at_0pct as a double */

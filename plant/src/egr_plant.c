@@ -254,6 +254,18 @@ double egr_plant_spring_coulomb_Nm(const egr_plant_model_t *m, double theta)
 
 /* ---------- model and state */
 
+/* The [i, w, theta] part of the augmented exponential: A, the [v, T] input
+ * columns, and the v column per unit duty. */
+static void store_zoh(double e[5][5], double vbat, double A[3][3], double B[3][2], double B_duty[3])
+{
+    for (int r = 0; r < 3; r++) {
+        for (int k = 0; k < 3; k++) A[r][k] = e[r][k];
+        B[r][0] = e[r][3];
+        B[r][1] = e[r][4];
+        B_duty[r] = e[r][3] * vbat;
+    }
+}
+
 int egr_plant_model_init(egr_plant_model_t *m, const egr_plant_params_t *p,
                          double period_s, int32_t substeps)
 {
@@ -298,21 +310,11 @@ int egr_plant_model_init(egr_plant_model_t *m, const egr_plant_params_t *p,
     for (int r = 0; r < 5; r++)
         for (int k = 0; k < 5; k++) a[r][k] *= m->h;
     expm5(a, e);
-    for (int r = 0; r < 3; r++) {
-        for (int k = 0; k < 3; k++) m->Ad[r][k] = e[r][k];
-        m->Bd[r][0] = e[r][3];
-        m->Bd[r][1] = e[r][4];
-        m->Bd_duty[r] = e[r][3] * p->vbat_V;
-    }
+    store_zoh(e, p->vbat_V, m->Ad, m->Bd, m->Bd_duty);
     for (int r = 0; r < 5; r++)
         for (int k = 0; k < 5; k++) a[r][k] *= substeps;
     expm5(a, e);
-    for (int r = 0; r < 3; r++) {
-        for (int k = 0; k < 3; k++) m->AdP[r][k] = e[r][k];
-        m->BdP[r][0] = e[r][3];
-        m->BdP[r][1] = e[r][4];
-        m->BdP_duty[r] = e[r][3] * p->vbat_V;
-    }
+    store_zoh(e, p->vbat_V, m->AdP, m->BdP, m->BdP_duty);
     /* Bound on how far |w| can dip below the chord between its period end
      * values (|d2w/dt2| <= kt/J |di/dt|, |L di/dt| <= 2 vbat), times 4. */
     m->ws_fast = m->ws_cut + 4.0 * p->kt_Nm_per_A / p->J_kgm2 * 2.0 * p->vbat_V / p->L_H *
@@ -322,8 +324,7 @@ int egr_plant_model_init(egr_plant_model_t *m, const egr_plant_params_t *p,
     m->bi = (1.0 - m->ai) / p->R_ohm;
     m->bv = m->bi * p->vbat_V;
     m->ai_period = exp(-period_s * p->R_ohm / p->L_H);
-    m->bi_period = (1.0 - m->ai_period) / p->R_ohm;
-    m->bv_period = m->bi_period * p->vbat_V;
+    m->bv_period = (1.0 - m->ai_period) / p->R_ohm * p->vbat_V;
     m->pos_beta = p->pos_lag_s > 0 ? exp(-period_s / p->pos_lag_s) : 0.0;
     m->speed_beta = p->speed_lag_s > 0 ? exp(-period_s / p->speed_lag_s) : 0.0;
     m->adc_max = (double)((1u << p->pos_adc_bits) - 1u);
