@@ -182,3 +182,31 @@ def test_precision_learns_the_inertia_of_a_heavier_valve(valve, monkeypatch):
     )
     ratio = made[-1].prec.jk / opts["precision.jk_A_per_pct_s2"]
     assert 1.8 < ratio < 2.8
+
+
+def test_precision_learns_the_sensor_lag(valve, monkeypatch):
+    """The firmware starts from the nominal sensor lag (mode a); on a slow and on a fast sensor
+    the lag it fits from the back-EMF displacement (precision.c, lag) moves towards the true one
+    within two moves, the slow sensor's above the fast one's."""
+    import egrctl.sil as sil
+    from egrctl.calibration import from_valve
+    from egrctl.sweep import nominal_firmware_options
+
+    made = []
+
+    def keep(cfg, options=None):
+        made.append(new_controller(cfg, options))
+        return made[-1]
+
+    monkeypatch.setattr(sil, "new_controller", keep)
+    opts = {k: v for k, v in nominal_firmware_options(valve).items() if k.startswith("precision.")}
+    start = opts["precision.lag_s"]
+    learned = {}
+    for true_lag in (0.5e-3, 2.0e-3):
+        v = valve.with_params(pos_lag_s=true_lag)
+        sil.simulate(
+            v, "precision", [(0.0, 10.0), (0.5, 30.0)], duration=1.0, options=opts, calibration=from_valve(valve)
+        )
+        learned[true_lag] = made[-1].prec.lag
+    assert learned[0.5e-3] < start < learned[2.0e-3]
+    assert learned[2.0e-3] - learned[0.5e-3] > 0.5e-3
