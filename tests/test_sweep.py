@@ -13,6 +13,7 @@ from egrctl.sweep import (
     DEFINITIONS,
     breakaway_margin_Nm,
     draw_variants,
+    load_tolerance_spec,
     load_tolerances,
     opening_move_starts,
     run_sweep,
@@ -42,6 +43,8 @@ def mini(tmp_path_factory):
         str(out),
         "--jobs",
         "2",
+        "--distribution",
+        "uniform",  # the worst case, over the shipped file's normal: variants that cannot start a move
     )
     assert r.returncode == 0, r.stderr
     return out, json.loads((out / "summary.json").read_text()), r
@@ -70,6 +73,14 @@ def test_shipped_tolerances_cover_the_issue_ranges():
     a = draw_variants(nom, tol, 5, 3)
     assert a == draw_variants(nom, tol, 5, 3)
     assert all(p["Tc_Nm"] <= p["Ts_Nm"] for p in a)
+
+
+def test_the_tolerance_file_says_how_its_ranges_are_drawn(tmp_path):
+    nom = default_valve()
+    assert load_tolerance_spec(TOL, nom)[1] == "normal"  # production tolerances: +-3 sigma
+    bare = tmp_path / "bare.toml"
+    bare.write_text("[tolerances]\nJ_kgm2 = { rel = 0.1 }\n")
+    assert load_tolerance_spec(bare, nom) == ({"J_kgm2": pytest.approx((0.9e-4, 1.1e-4))}, "uniform")
 
 
 def test_normal_draws_stay_in_range_and_gather_in_the_middle():
@@ -207,12 +218,13 @@ def test_normal_sweep_end_to_end(tmp_path):
         "--jobs",
         "2",
         "--quiet",
-        "--distribution",
-        "normal",
     )
     assert r.returncode == 0, r.stderr
     s = json.loads((out / "summary.json").read_text())
-    assert s["distribution"] == "normal"
+    assert s["distribution"] == "normal"  # the shipped file's
+    # the issue's target (>= 99 % in mode a) on the shipped spec: 40 of 40 here (500 variants,
+    # seeds 0-2: 100.0 %); one miss is the margin
+    assert s["summary"]["precision"]["pass_rate"] >= 39 / 40
     byq = s["summary_by_quarter"]
     assert all(row["n"] == [10] * 4 for row in byq.values())
     sig = sorted((row["p_value"]["precision"], k) for k, row in byq.items())

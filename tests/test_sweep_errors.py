@@ -51,3 +51,18 @@ def test_bad_tolerance_files(tmp_path, spec, words):
     r = run("sweep", "--tolerances", str(tol), "--n", "2", "--out", str(tmp_path / "o"))
     one_line_error(r, words)
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(
+    "top,words",
+    [
+        ('distribution = "gauss"', "distribution must be one of uniform, normal, got 'gauss'"),
+        ('distrib = "normal"', "unknown top-level key 'distrib'"),
+    ],
+)
+def test_bad_tolerance_file_distribution(tmp_path, top, words):
+    tol = tmp_path / "tol.toml"
+    tol.write_text(f"{top}\n[tolerances]\nJ_kgm2 = {{ rel = 0.1 }}\n")
+    r = run("sweep", "--tolerances", str(tol), "--n", "2", "--out", str(tmp_path / "o"))
+    one_line_error(r, words)
+    assert not (tmp_path / "o").exists()

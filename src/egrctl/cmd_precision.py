@@ -100,13 +100,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from .cli import write_json
     from .outputs import OutputFiles
     from .sensitivity import plot_sensitivity, strongest
-    from .sweep import DISTRIBUTIONS, load_tolerances, pass_rate_text, plot_sweep, run_sweep
+    from .sweep import DISTRIBUTIONS, load_tolerance_spec, pass_rate_text, plot_sweep, run_sweep
     from .valve import load_valve
 
     valve = load_valve(args.valve)
-    tol = load_tolerances(args.tolerances, valve)
-    if args.distribution not in DISTRIBUTIONS:
+    if args.distribution is not None and args.distribution not in DISTRIBUTIONS:
         raise EgrctlError(f"--distribution must be one of {', '.join(DISTRIBUTIONS)}, got {args.distribution!r}")
+    tol, file_distribution = load_tolerance_spec(args.tolerances, valve)
+    distribution = args.distribution or file_distribution
     if args.scheduler is not None and not SCHEDULER_RE.match(args.scheduler):
         raise EgrctlError(f"--scheduler must look like tcp://host:8786, got {args.scheduler!r}")
     out = Path(args.out)
@@ -126,7 +127,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             jobs=jobs,
             scheduler=args.scheduler,
             progress=not args.quiet,
-            distribution=args.distribution,
+            distribution=distribution,
         )
         write_json(paths["summary.json"], {k: v for k, v in res.items() if k != "variants"})
         write_json(paths["variants.json"], res["variants"])
@@ -199,9 +200,10 @@ def register(sub: Any) -> None:
     )
     w.add_argument(
         "--distribution",
-        default="uniform",
-        help="how each parameter is drawn over its range: uniform (default, every value equally likely) "
-        "or normal (the range is +-3 sigma, draws beyond it are redrawn)",
+        default=None,
+        help="how each parameter is drawn over its range, instead of the tolerance file's `distribution`: "
+        "uniform (every value equally likely; the default of a file that does not say) or normal "
+        "(the range is +-3 sigma about its middle, draws beyond it are redrawn)",
     )
     w.add_argument("--quiet", action="store_true", help="no progress bar")
     w.set_defaults(func=cmd_sweep)

@@ -68,10 +68,25 @@ DEFINITIONS = {
 }
 
 
+DISTRIBUTIONS = ("uniform", "normal")
+
+
 def load_tolerances(path: str | Path, nominal: Valve) -> dict[str, tuple[float, float]]:
     """Parse and check a tolerance spec; returns {param: (low, high)}."""
+    return load_tolerance_spec(path, nominal)[0]
+
+
+def load_tolerance_spec(path: str | Path, nominal: Valve) -> tuple[dict[str, tuple[float, float]], str]:
+    """Parse and check a tolerance spec; returns ({param: (low, high)}, distribution). The
+    file's top-level `distribution` says how its ranges are drawn (uniform when absent)."""
     where = str(path)
     doc = read_toml(path, "tolerance file")
+    distribution = doc.get("distribution", "uniform")
+    if distribution not in DISTRIBUTIONS:
+        raise EgrctlError(f"{where}: distribution must be one of {', '.join(DISTRIBUTIONS)}, got {distribution!r}")
+    unknown = sorted(set(doc) - {"name", "distribution", "tolerances"})
+    if unknown:
+        raise EgrctlError(f"{where}: unknown top-level key {unknown[0]!r} (valid: name, distribution, [tolerances])")
     tol = doc.get("tolerances")
     if not isinstance(tol, dict) or not tol:
         raise EgrctlError(f"{where}: needs a non-empty [tolerances] table")
@@ -120,10 +135,7 @@ def load_tolerances(path: str | Path, nominal: Valve) -> dict[str, tuple[float, 
             f"{where}: [tolerances] Tc_Nm can reach {tc_hi:g} N m, above the lowest Ts_Nm {ts_lo:g} N m: "
             "a variant would have Coulomb above static friction"
         )
-    return out
-
-
-DISTRIBUTIONS = ("uniform", "normal")
+    return out, distribution
 
 
 def _draw(rng: np.random.Generator, lo: float, hi: float, distribution: str) -> float:
