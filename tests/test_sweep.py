@@ -8,7 +8,7 @@ import pytest
 
 from cli_runner import egrctl as run_cli
 from egrctl import EgrctlError
-from egrctl.sensitivity import chi2_p_value, pass_rate_by_quarter, strongest
+from egrctl.sensitivity import chi2_p_value, holm_adjusted, pass_rate_by_quarter, strongest
 from egrctl.sweep import (
     DEFINITIONS,
     breakaway_margin_Nm,
@@ -16,6 +16,7 @@ from egrctl.sweep import (
     load_tolerance_spec,
     load_tolerances,
     opening_move_starts,
+    pass_rate_text,
     run_sweep,
     run_variant,
     summarize,
@@ -135,9 +136,14 @@ def test_mini_sweep_pass_rates(mini):
         if not v["can_start_every_move"]:
             assert not any(c["pass"] for c in v["controllers"].values())
     n_every = 12 - summ["precision"]["n_cannot_break_away_everywhere"]
+    assert 0 < n_every < 12, "this draw is meant to hold variants that cannot break away somewhere"
     assert f"of the {n_every} that can break away at i_max at every hold" in r.stdout
     n_start = summ["precision"]["n_cannot_start_every_move"]
-    assert f"excluding the {n_start} that cannot start one of the staircase's opening moves" in r.stdout
+    if n_start:
+        assert f"of the {12 - n_start} that can start every opening move" in r.stdout
+        assert f"; {n_start} cannot start one of the staircase's opening moves at i_max)" in r.stdout
+    else:  # (seed 5: none) the rate over the startable ones would repeat the plain one
+        assert "start every opening move" not in r.stdout and "cannot start" not in r.stdout
     assert "feasible" not in r.stdout + json.dumps(s) + json.dumps(variants)
     # the paper's controllers hunt or stay off target on every variant
     assert summ["conventional"]["pass_rate"] == 0.0
@@ -188,7 +194,19 @@ def test_quarters_name_the_tolerance_that_decides():
     assert byq["b"]["x"] == [0.5] * 4 and byq["b"]["p_value"]["x"] == pytest.approx(1.0)
     assert byq["c"]["n"].count(80) == 1 and byq["c"]["p_value"]["x"] is None  # one quarter, never ranked
     # X^2 = 80 (complete separation): p = erfc(sqrt(40)) + sqrt(160/pi) exp(-40) = 3.0e-17
-    assert strongest(byq, "x") == ["a: 0/0/100/100 % from 0..0.241 to 0.759..1 (p = 3e-17)"]
+    # Holm over the 2 tested parameters: 2 x 3.0e-17
+    assert byq["a"]["p_adjusted"]["x"] == pytest.approx(2 * byq["a"]["p_value"]["x"])
+    assert byq["c"]["p_adjusted"]["x"] is None
+    assert strongest(byq, "x") == ["a: 0/0/100/100 % from 0..0.241 to 0.759..1 (p = 6e-17, Holm-adjusted)"]
+
+
+def test_holm_adjustment_keeps_chance_hits_out():
+    # statsmodels.stats.multitest.multipletests([0.01, 0.04, 0.03], method="holm"): 0.03, 0.06, 0.06
+    adj = holm_adjusted({"x": 0.01, "y": 0.04, "z": 0.03, "w": None})
+    assert adj == {"x": pytest.approx(0.03), "y": pytest.approx(0.06), "z": pytest.approx(0.06), "w": None}
+    # one raw p of 0.009 among 14 tested parameters (as a chance hit of a 200-variant sweep) is not significant
+    many = {f"k{i}": 0.5 for i in range(13)} | {"offset": 0.009}
+    assert holm_adjusted(many)["offset"] == pytest.approx(14 * 0.009)
 
 
 def test_chi_square_p_value_matches_the_textbook_case():
@@ -227,7 +245,9 @@ def test_normal_sweep_end_to_end(tmp_path):
     assert s["summary"]["precision"]["pass_rate"] >= 39 / 40
     byq = s["summary_by_quarter"]
     assert all(row["n"] == [10] * 4 for row in byq.values())
-    sig = sorted((row["p_value"]["precision"], k) for k, row in byq.items())
+    sig = sorted(
+        (row["p_adjusted"]["precision"], k) for k, row in byq.items() if row["p_adjusted"]["precision"] is not None
+    )
     for p, k in sig[:3]:
         assert (f"{k}: " in r.stdout) == (p < 0.05)
     assert (out / "sensitivity.png").stat().st_size > 1000
@@ -265,8 +285,19 @@ def test_summary_pass_rates_over_the_break_away_subsets():
     assert s["n"] == 4 and s["pass_rate"] == 0.75
     assert s["n_cannot_break_away_everywhere"] == 3 and s["pass_rate_can_break_away_everywhere"] == 1.0
     assert s["n_cannot_start_every_move"] == 1 and s["pass_rate_can_start_every_move"] == 1.0
+    assert pass_rate_text(s) == (
+        "pass 75.0 % of 4 (100.0 % of the 1 that can break away at i_max at every hold; 100.0 % of the 3 "
+        "that can start every opening move; 1 cannot start one of the staircase's opening moves at i_max)"
+    )
+    assert pass_rate_text(summarize(rs[3:], ("precision",))["precision"]) == (
+        "pass 100.0 % of 1 (every variant can break away at i_max at every hold)"
+    )
     s = summarize(rs[:1], ("precision",))["precision"]
     assert s["pass_rate"] == 0.0 and s["pass_rate_can_start_every_move"] is None
+    assert pass_rate_text(s) == (
+        "pass 0.0 % of 1 (none can break away at i_max at every hold; "
+        "1 cannot start one of the staircase's opening moves at i_max)"
+    )
 
 
 def test_sweep_is_deterministic_and_pool_matches_serial():

@@ -326,13 +326,27 @@ def _rate(x: float | None) -> str:
 
 
 def pass_rate_text(s: dict[str, Any]) -> str:
-    """One controller's pass rates, as `egrctl sweep` prints them and the plot shows them."""
-    everywhere = s["n"] - s["n_cannot_break_away_everywhere"]
-    return (
-        f"pass {_rate(s['pass_rate'])} of {s['n']} ({_rate(s['pass_rate_can_break_away_everywhere'])} of the "
-        f"{everywhere} that can break away at i_max at every hold; {_rate(s['pass_rate_can_start_every_move'])} "
-        f"excluding the {s['n_cannot_start_every_move']} that cannot start one of the staircase's opening moves)"
-    )
+    """One controller's pass rates, as `egrctl sweep` prints them and the plot shows them: over
+    all variants, then over the ones that can break away at i_max at every hold and the ones
+    that can start every opening move, where some cannot."""
+    n, n_everywhere, n_start = s["n"], s["n_cannot_break_away_everywhere"], s["n_cannot_start_every_move"]
+    parts = []
+    if n_everywhere == 0:
+        parts.append("every variant can break away at i_max at every hold")
+    elif n_everywhere < n:
+        parts.append(
+            f"{_rate(s['pass_rate_can_break_away_everywhere'])} of the {n - n_everywhere} "
+            "that can break away at i_max at every hold"
+        )
+    else:
+        parts.append("none can break away at i_max at every hold")
+    if 0 < n_start < n:
+        parts.append(
+            f"{_rate(s['pass_rate_can_start_every_move'])} of the {n - n_start} that can start every opening move"
+        )
+    if n_start:
+        parts.append(f"{n_start} cannot start one of the staircase's opening moves at i_max")
+    return f"pass {_rate(s['pass_rate'])} of {n} ({'; '.join(parts)})"
 
 
 def _iter_pool(jobs: int, tasks: list[tuple[Any, ...]]) -> Iterator[dict[str, Any]]:
