@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from .identify import PH_STATIC, SUB_BRAKE, SUB_RAMP_OPEN, _codes
+from .identify import PH_STATIC, SUB_BRAKE, SUB_RAMP_OPEN, _codes, _col
 from .plots import plt, save_figure
 
 
@@ -90,7 +90,9 @@ def plot_identification(
     ax[0].grid(alpha=0.3)
     ax[0].legend(fontsize=8)
     w, f = strb["points_rpm"], strb["points_A"]
-    ax[1].plot(w, f, "o", label="half-difference open/close (40-60 %)")
+    # the sweep's points carry the spring's Coulomb part at 40-60 %; the reported Tc does not
+    col = float(np.mean(_col(sp, np.linspace(40.0, 60.0, 50))))
+    ax[1].plot(w, f, "o", label=f"half-difference open/close (40-60 %): gear + spring Coulomb ({col:.2f} A)")
     if strb["fit"] is not None:
         c, b, amp, ws = strb["fit"]
         g = np.linspace(w.min(), w.max(), 500)
@@ -98,15 +100,22 @@ def plot_identification(
     ax[1].axvline(
         r["stribeck_velocity_rpm"], color="k", ls=":", label=f"Stribeck velocity {r['stribeck_velocity_rpm']:.1f} rpm"
     )
+    ax[1].axhline(
+        r["coulomb_friction_A"] + col,
+        color="tab:green",
+        ls="--",
+        lw=1,
+        label=f"identified Tc {r['coulomb_friction_A']:.2f} A + spring Coulomb",
+    )
     lo = float(min(w.min(), r["stribeck_velocity_rpm"]))
     hi = float(max(w.max(), r["stribeck_velocity_rpm"]))
     ax[1].set_xlim(lo / 1.15, hi * 1.15)
     _log_speed_axis(ax[1], lo / 1.15, hi * 1.15)
     ax[1].set_xlabel("motor speed [rpm]")
-    ax[1].set_ylabel("friction current [A]")
+    ax[1].set_ylabel("friction current, gear + spring Coulomb [A]")
     ax[1].set_title("speed sweep")
     ax[1].grid(alpha=0.3)
-    ax[1].legend(fontsize=8)
+    ax[1].legend(fontsize=7, loc="upper left")
     save(fig, "fig3_friction.png")
 
     # Fig. 4: one standstill ramp (the first opening ramp)
