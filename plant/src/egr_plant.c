@@ -378,6 +378,7 @@ static int clamp_stops(const egr_plant_model_t *m, egr_plant_state_t *s)
     s->w = 0.0;
     s->stuck = 1;
     s->hold_tl_Nm = NAN;
+    s->mid_level_ok = 0;
     kin_exact(m, s);
     return 1;
 }
@@ -396,19 +397,28 @@ static void slip_substep(const egr_plant_model_t *m, egr_plant_state_t *s, doubl
         double dth = 0.5 * w0 * m->h;
         tn = dir * (m->p.Tc_Nm + tcol * (s->s_phi + s->c_phi * dth * m->inv_n)) +
              s->spring_el + s->dspring * dth + tl;
+        s->mid_level_ok = 0;
     } else {
-        tn = dir * (stribeck_level(m, w0) + tcol * s->s_phi) + s->spring_el + tl;
+        /* the predictor takes the previous sub-step's midpoint level (h/2 before
+         * w0: an O(h) error, still an O(h^2) midpoint speed), so only one exp()
+         * per sub-step is on the speed chain */
+        const double lv0 = s->mid_level_ok ? s->mid_level : stribeck_level(m, w0);
+        tn = dir * (lv0 + tcol * s->s_phi) + s->spring_el + tl;
         lin_step(m, i0, w0, th0, duty, tn, x1);
         double wm = 0.5 * (w0 + x1[1]);
         if (wm * dir < 0.0) wm = 0.0;
         double dth = 0.5 * (x1[2] - th0);
-        tn = dir * (stribeck_level(m, wm) + tcol * (s->s_phi + s->c_phi * dth * m->inv_n)) +
+        const double lvm = stribeck_level(m, wm);
+        tn = dir * (lvm + tcol * (s->s_phi + s->c_phi * dth * m->inv_n)) +
              s->spring_el + s->dspring * dth + tl;
+        s->mid_level = lvm;
+        s->mid_level_ok = 1;
     }
     lin_step(m, i0, w0, th0, duty, tn, x1);
 
     s->i = x1[0];
     if (x1[1] * dir < 0.0) {
+        s->mid_level_ok = 0; /* stick or reverse: the next slip starts at w = 0 */
         /* speed crosses zero inside the sub-step: stick or reverse */
         double f = w0 / (w0 - x1[1]);
         double thc = th0 + 0.5 * w0 * f * m->h;
@@ -464,6 +474,7 @@ static int slide_period(const egr_plant_model_t *m, egr_plant_state_t *s, double
         s->a_e0 = m->p.Tc_Nm + tcol * s->s_phi;
         s->a_e1 = tcol * s->c_phi * m->inv_n;
         s->anchor_tag = s->kin_periods + 1u;
+        s->mid_level_ok = 0;
     }
     s->i = x1[0];
     s->w = x1[1];
