@@ -143,17 +143,20 @@ int egr_plant_model_init(egr_plant_model_t *m, const egr_plant_params_t *p,
                          double period_s, int32_t substeps);
 void egr_plant_state_init(const egr_plant_model_t *m, egr_plant_state_t *s,
                           double position_pct, uint64_t seed);
-/* Advance one control period at H-bridge voltage duty*vbat and load torque TL. */
-void egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s,
-                    double duty, double TL_Nm);
+/* Advance one control period at H-bridge voltage duty*vbat and load torque TL.
+ * Returns the new current s->i: in a register, for a loop that senses it next. */
+double egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s,
+                      double duty, double TL_Nm);
 /* Sample the sensors (draws the current noise). */
 void egr_plant_sense(const egr_plant_model_t *m, egr_plant_state_t *s,
                      egr_plant_sensors_t *out);
 /* The same in two parts, for a loop that reads the position only when the
  * firmware does (egrfw_ctrl_reads_position): the position ADC counts, and
- * every other sensor (leaves out->pos_adc alone). */
+ * every other sensor (leaves out->pos_adc alone). current_A is s->i, e.g. as
+ * egr_plant_step returned it (no round trip through memory on the loop's
+ * current -> duty -> current chain). */
 uint16_t egr_plant_position_adc(const egr_plant_model_t *m, const egr_plant_state_t *s);
-void egr_plant_sense_except_position(const egr_plant_model_t *m, egr_plant_state_t *s,
+void egr_plant_sense_except_position(const egr_plant_model_t *m, egr_plant_state_t *s, double current_A,
                                      egr_plant_sensors_t *out);
 /* Store sample k of the record (state at the start of period k); every channel set. */
 void egr_plant_record(const egr_plant_model_t *m, const egr_plant_state_t *s,

@@ -523,7 +523,7 @@ static void lugre_substep(const egr_plant_model_t *m, egr_plant_state_t *s, doub
     s->lugre_friction_Nm = fb + m->p.B_Nm_s_per_rad * s->w;
 }
 
-void egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s, double duty, double TL_Nm)
+double egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s, double duty, double TL_Nm)
 {
     if (!(fabs(duty) <= 1.0)) duty = duty > 1.0 ? 1.0 : (duty < -1.0 ? -1.0 : 0.0); /* NaN: 0 */
     s->tl_Nm = TL_Nm;
@@ -550,7 +550,7 @@ void egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s, double dut
             /* decays to 0 while stuck: stop at 1e-200 rad/s, before the
              * subnormals (each costs ~100 cycles, a held valve got 2.5x slower) */
             s->speed_filt = fabs(s->speed_filt) > 1e-200 ? m->speed_beta * s->speed_filt : 0.0;
-            return;
+            return i1;
         }
     }
     if (!(m->fast_paths && karnopp && !s->stuck && slide_period(m, s, duty, TL_Nm))) {
@@ -571,6 +571,7 @@ void egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s, double dut
     s->pos_true_pct = m->pct_at_c0 - m->pct_per_c * s->c_phi;
     s->pos_filt_pct = s->pos_true_pct + m->pos_beta * (s->pos_filt_pct - s->pos_true_pct);
     s->speed_filt = s->w + m->speed_beta * (s->speed_filt - s->w);
+    return s->i;
 }
 
 uint16_t egr_plant_position_adc(const egr_plant_model_t *m, const egr_plant_state_t *s)
@@ -581,12 +582,13 @@ uint16_t egr_plant_position_adc(const egr_plant_model_t *m, const egr_plant_stat
     return !(xr >= 0.5) ? 0u : (xr >= m->adc_max ? (uint16_t)m->adc_max : (uint16_t)(int32_t)xr);
 }
 
-void egr_plant_sense_except_position(const egr_plant_model_t *m, egr_plant_state_t *s, egr_plant_sensors_t *out)
+void egr_plant_sense_except_position(const egr_plant_model_t *m, egr_plant_state_t *s, double current_A,
+                                     egr_plant_sensors_t *out)
 {
     const egr_plant_params_t *p = &m->p;
     double noise = p->current_noise_A > 0.0 ? p->current_noise_A * rng_normal(m, s) : 0.0;
     /* i + 0.0 is i (but for the sign of a zero): no add on the loop's critical path */
-    const double i = p->current_offset_A != 0.0 ? s->i + p->current_offset_A : s->i;
+    const double i = p->current_offset_A != 0.0 ? current_A + p->current_offset_A : current_A;
     out->current_meas_A = i + noise;
     out->vbat_V = p->vbat_V; /* an ideal supply: egr_sil_run relies on it being constant */
     out->speed_meas_radps = s->speed_filt;
@@ -595,7 +597,7 @@ void egr_plant_sense_except_position(const egr_plant_model_t *m, egr_plant_state
 void egr_plant_sense(const egr_plant_model_t *m, egr_plant_state_t *s, egr_plant_sensors_t *out)
 {
     out->pos_adc = egr_plant_position_adc(m, s);
-    egr_plant_sense_except_position(m, s, out);
+    egr_plant_sense_except_position(m, s, s->i, out);
 }
 
 /* Friction and spring torque at the state's instant. Only records need them,

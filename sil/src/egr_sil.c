@@ -39,7 +39,7 @@ __attribute__((flatten)) int egr_sil_run(const egr_plant_model_t *m, egr_plant_s
     /* Period k samples the sensors at the end of period k - 1's plant step:
      * the fresh current goes to the firmware without a round trip through
      * memory (the loop is bound by the latency of current -> duty -> current). */
-    if (n) egr_plant_sense_except_position(m, s, &sens);
+    if (n) egr_plant_sense_except_position(m, s, s->i, &sens);
     fin.pos_adc = egr_plant_position_adc(m, s);
     for (size_t k = 0; k < n; k++) {
         if (egrfw_ctrl_reads_position(c)) { /* the position only when the firmware reads it */
@@ -59,8 +59,8 @@ __attribute__((flatten)) int egr_sil_run(const egr_plant_model_t *m, egr_plant_s
             record_fw(c, &fout, frec, j);
             egr_plant_record(m, s, &sens, prec, j++);
         }
-        egr_plant_step(m, s, fout.enable ? (double)fout.duty : 0.0, load ? load[k] : 0.0);
-        if (k + 1 < n) egr_plant_sense_except_position(m, s, &sens);
+        const double i = egr_plant_step(m, s, fout.enable ? (double)fout.duty : 0.0, load ? load[k] : 0.0);
+        if (k + 1 < n) egr_plant_sense_except_position(m, s, i, &sens);
     }
     return 0;
 }
