@@ -523,6 +523,19 @@ static void lugre_substep(const egr_plant_model_t *m, egr_plant_state_t *s, doub
     s->lugre_friction_Nm = fb + m->p.B_Nm_s_per_rad * s->w;
 }
 
+/* Every sub-step of a period: out of line, so that in a flattened loop the
+ * duty and the loop's other values need not stay live (and spilled) across it */
+static __attribute__((noinline)) void substeps(const egr_plant_model_t *m, egr_plant_state_t *s, double duty,
+                                               double tl)
+{
+    const int karnopp = m->p.friction_model != EGR_FRICTION_LUGRE;
+    for (int k = 0; k < m->substeps; k++) {
+        if (!karnopp) lugre_substep(m, s, duty, tl);
+        else if (s->stuck) stuck_substep(m, s, duty, tl);
+        else slip_substep(m, s, duty, tl);
+    }
+}
+
 double egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s, double duty, double TL_Nm)
 {
     if (!(fabs(duty) <= 1.0)) duty = duty > 1.0 ? 1.0 : (duty < -1.0 ? -1.0 : 0.0); /* NaN: 0 */
@@ -553,13 +566,7 @@ double egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s, double d
             return i1;
         }
     }
-    if (!(m->fast_paths && karnopp && !s->stuck && slide_period(m, s, duty, TL_Nm))) {
-        for (int k = 0; k < m->substeps; k++) {
-            if (!karnopp) lugre_substep(m, s, duty, TL_Nm);
-            else if (s->stuck) stuck_substep(m, s, duty, TL_Nm);
-            else slip_substep(m, s, duty, TL_Nm);
-        }
-    }
+    if (!(m->fast_paths && karnopp && !s->stuck && slide_period(m, s, duty, TL_Nm))) substeps(m, s, duty, TL_Nm);
     /* keep the incremental sin/cos on the unit circle: a rotation drifts by
      * ~1e-16, so every 64 periods is plenty and keeps this off the hot chain */
     if ((++s->kin_periods & 63u) == 0) {
