@@ -109,8 +109,9 @@ typedef struct {
      * Coulomb dir (a_e0 + a_e1 dd). A slide takes its torques from them, so it
      * does not wait for the exact sin/cos of its start. */
     uint32_t anchor_tag;
-    int32_t mid_level_ok;   /* 1: mid_level is the last slip sub-step's midpoint Stribeck level */
-    double mid_level;       /* (the next sub-step's predictor takes it, not exp() at its start) */
+    int32_t mid_ok;         /* 1: mid_tn is the last slip sub-step's midpoint torque */
+    double mid_tn;          /* friction + spring torque held over the last slip sub-step (load
+                             * excluded): the next sub-step's predictor takes it */
     double a_theta, a_el, a_dsp, a_d2h, a_e0, a_e1;
 } egr_plant_state_t;
 

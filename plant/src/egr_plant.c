@@ -213,12 +213,17 @@ static inline double exp_neg(const egr_plant_model_t *m, double x)
     return m->exp2_64[j] * scale.d * er;
 }
 
+/* exp(-(w/ws)^2), 0 beyond ws_cut */
+static double stribeck_exp(const egr_plant_model_t *m, double w)
+{
+    if (!(fabs(w) < m->ws_cut)) return 0.0; /* also NaN: exp_neg's int conversion needs a number */
+    double q = w * m->inv_ws;
+    return exp_neg(m, -q * q);
+}
+
 static double stribeck_level(const egr_plant_model_t *m, double w)
 {
-    double aw = fabs(w);
-    if (!(aw < m->ws_cut)) return m->p.Tc_Nm; /* also NaN: exp_neg's int conversion needs a number */
-    double q = w * m->inv_ws;
-    return m->p.Tc_Nm + (m->p.Ts_Nm - m->p.Tc_Nm) * exp_neg(m, -q * q);
+    return m->p.Tc_Nm + (m->p.Ts_Nm - m->p.Tc_Nm) * stribeck_exp(m, w);
 }
 
 double egr_plant_stribeck_Nm(const egr_plant_model_t *m, double w)
@@ -378,7 +383,7 @@ static int clamp_stops(const egr_plant_model_t *m, egr_plant_state_t *s)
     s->w = 0.0;
     s->stuck = 1;
     s->hold_tl_Nm = NAN;
-    s->mid_level_ok = 0;
+    s->mid_ok = 0;
     kin_exact(m, s);
     return 1;
 }
@@ -394,32 +399,32 @@ static void slip_substep(const egr_plant_model_t *m, egr_plant_state_t *s, doubl
      * the Stribeck region the level is constant and the midpoint angle is
      * theta0 + w0 h/2; near stick a predictor step gives the midpoint speed. */
     if (fabs(w0) >= m->ws_cut) {
-        double dth = 0.5 * w0 * m->h;
+        double dth = w0 * (0.5 * m->h);
         tn = dir * (m->p.Tc_Nm + tcol * (s->s_phi + s->c_phi * dth * m->inv_n)) +
              s->spring_el + s->dspring * dth + tl;
-        s->mid_level_ok = 0;
     } else {
-        /* the predictor takes the previous sub-step's midpoint level (h/2 before
-         * w0: an O(h) error, still an O(h^2) midpoint speed), so only one exp()
-         * per sub-step is on the speed chain */
-        const double lv0 = s->mid_level_ok ? s->mid_level : stribeck_level(m, w0);
-        tn = dir * (lv0 + tcol * s->s_phi) + s->spring_el + tl;
-        lin_step(m, i0, w0, th0, duty, tn, x1);
+        /* The predictor holds the previous sub-step's midpoint torque (h/2
+         * before w0: an O(h) error, still an O(h^2) midpoint speed), so it
+         * waits neither for an exp() nor for the spring at theta0. */
+        const double tn0 = s->mid_ok ? s->mid_tn + tl :
+                                       dir * (stribeck_level(m, w0) + tcol * s->s_phi) + s->spring_el + tl;
+        lin_step(m, i0, w0, th0, duty, tn0, x1);
         double wm = 0.5 * (w0 + x1[1]);
         if (wm * dir < 0.0) wm = 0.0;
         double dth = 0.5 * (x1[2] - th0);
-        const double lvm = stribeck_level(m, wm);
-        tn = dir * (lvm + tcol * (s->s_phi + s->c_phi * dth * m->inv_n)) +
-             s->spring_el + s->dspring * dth + tl;
-        s->mid_level = lvm;
-        s->mid_level_ok = 1;
+        /* the Stribeck part added last: one multiply and one add after the exp() */
+        tn = (dir * (m->p.Tc_Nm + tcol * (s->s_phi + s->c_phi * dth * m->inv_n)) + s->spring_el +
+              s->dspring * dth + tl) +
+             dir * (m->p.Ts_Nm - m->p.Tc_Nm) * stribeck_exp(m, wm);
     }
+    s->mid_tn = tn - tl;
+    s->mid_ok = 1;
     lin_step(m, i0, w0, th0, duty, tn, x1);
 
     s->i = x1[0];
     if (x1[1] * dir < 0.0) {
-        s->mid_level_ok = 0; /* stick or reverse: the next slip starts at w = 0 */
         /* speed crosses zero inside the sub-step: stick or reverse */
+        s->mid_ok = 0;
         double f = w0 / (w0 - x1[1]);
         double thc = th0 + 0.5 * w0 * f * m->h;
         s->w = 0.0;
@@ -450,7 +455,7 @@ static int slide_period(const egr_plant_model_t *m, egr_plant_state_t *s, double
 {
     const double w0 = s->w, th0 = s->theta, dir = copysign(1.0, w0); /* w0 != 0 past the next line */
     if (w0 * dir < m->ws_fast) return 0;
-    const double tcol = m->p.spring_coulomb_Nm, dth = 0.5 * w0 * m->period_s;
+    const double tcol = m->p.spring_coulomb_Nm, dth = w0 * (0.5 * m->period_s); /* one multiply after w0 */
     double tn;
     if (s->anchor_tag == s->kin_periods) {
         /* 1.5 periods of travel from the anchor: the Taylor remainders are
@@ -474,7 +479,7 @@ static int slide_period(const egr_plant_model_t *m, egr_plant_state_t *s, double
         s->a_e0 = m->p.Tc_Nm + tcol * s->s_phi;
         s->a_e1 = tcol * s->c_phi * m->inv_n;
         s->anchor_tag = s->kin_periods + 1u;
-        s->mid_level_ok = 0;
+        s->mid_ok = 0;
     }
     s->i = x1[0];
     s->w = x1[1];
