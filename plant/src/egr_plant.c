@@ -370,7 +370,8 @@ static inline void lin_step(const egr_plant_model_t *m, double i, double w, doub
 static inline void lin_period(const egr_plant_model_t *m, double i, double w, double th,
                               double duty, double tn, double out[3])
 {
-    out[0] = m->AdP[0][0] * i + m->AdP[0][1] * w + m->BdP_duty[0] * duty + m->BdP[0][1] * tn;
+    /* the duty last in the current: it comes from the firmware, after tn */
+    out[0] = m->AdP[0][0] * i + m->AdP[0][1] * w + m->BdP[0][1] * tn + m->BdP_duty[0] * duty;
     out[1] = m->AdP[1][0] * i + m->AdP[1][1] * w + m->BdP_duty[1] * duty + m->BdP[1][1] * tn;
     out[2] = th + m->AdP[2][0] * i + m->AdP[2][1] * w + m->BdP_duty[2] * duty + m->BdP[2][1] * tn;
 }
