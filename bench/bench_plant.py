@@ -48,6 +48,7 @@ class PyPlant:
         self.i = self.w = 0.0
         self.th = lib.egr_plant_theta_from_pct(m, position_pct)
         self.stuck, self.direction = True, 1.0
+        self.mid_tn: float | None = None  # the last slip sub-step's midpoint torque: the next predictor's
 
     def spring(self, theta: float) -> tuple[float, float]:
         m = self.m
@@ -75,12 +76,15 @@ class PyPlant:
                     continue
                 self.stuck, self.direction = False, math.copysign(1.0, ta)
             sg = self.direction if self.w == 0 else math.copysign(1.0, self.w)
-            x1 = self.lin(v, sg * (self.level(self.w) + self.tcol * s) + el)
+            tn0 = sg * (self.level(self.w) + self.tcol * s) + el if self.mid_tn is None else self.mid_tn
+            x1 = self.lin(v, tn0)
             wm = max(0.0, 0.5 * (self.w + x1[1]) * sg) * sg
             el_m, s_m = self.spring(0.5 * (self.th + x1[2]))
-            x1 = self.lin(v, sg * (self.level(wm) + self.tcol * s_m) + el_m)
+            self.mid_tn = sg * (self.level(wm) + self.tcol * s_m) + el_m
+            x1 = self.lin(v, self.mid_tn)
             self.i = x1[0]
             if x1[1] * sg < 0:
+                self.mid_tn = None
                 self.th += 0.5 * self.w * (self.w / (self.w - x1[1])) * m.h
                 self.w = 0.0
                 el, s = self.spring(self.th)
@@ -93,6 +97,7 @@ class PyPlant:
                 self.w, self.th = x1[1], x1[2]
             if self.th < 0 or self.th > m.theta_max:
                 self.th, self.w, self.stuck = min(max(self.th, 0.0), m.theta_max), 0.0, True
+                self.mid_tn = None
 
     def position_pct(self) -> float:
         return lib.egr_plant_position_pct(self.m, self.th)
