@@ -213,12 +213,17 @@ static inline double exp_neg(const egr_plant_model_t *m, double x)
     return m->exp2_64[j] * scale.d * er;
 }
 
+/* exp(-(w/ws)^2), 0 beyond ws_cut */
+static double stribeck_exp(const egr_plant_model_t *m, double w)
+{
+    if (!(fabs(w) < m->ws_cut)) return 0.0; /* also NaN: exp_neg's int conversion needs a number */
+    double q = w * m->inv_ws;
+    return exp_neg(m, -q * q);
+}
+
 static double stribeck_level(const egr_plant_model_t *m, double w)
 {
-    double aw = fabs(w);
-    if (!(aw < m->ws_cut)) return m->p.Tc_Nm; /* also NaN: exp_neg's int conversion needs a number */
-    double q = w * m->inv_ws;
-    return m->p.Tc_Nm + (m->p.Ts_Nm - m->p.Tc_Nm) * exp_neg(m, -q * q);
+    return m->p.Tc_Nm + (m->p.Ts_Nm - m->p.Tc_Nm) * stribeck_exp(m, w);
 }
 
 double egr_plant_stribeck_Nm(const egr_plant_model_t *m, double w)
@@ -365,7 +370,8 @@ static inline void lin_step(const egr_plant_model_t *m, double i, double w, doub
 static inline void lin_period(const egr_plant_model_t *m, double i, double w, double th,
                               double duty, double tn, double out[3])
 {
-    out[0] = m->AdP[0][0] * i + m->AdP[0][1] * w + m->BdP_duty[0] * duty + m->BdP[0][1] * tn;
+    /* the duty last in the current: it comes from the firmware, after tn */
+    out[0] = m->AdP[0][0] * i + m->AdP[0][1] * w + m->BdP[0][1] * tn + m->BdP_duty[0] * duty;
     out[1] = m->AdP[1][0] * i + m->AdP[1][1] * w + m->BdP_duty[1] * duty + m->BdP[1][1] * tn;
     out[2] = th + m->AdP[2][0] * i + m->AdP[2][1] * w + m->BdP_duty[2] * duty + m->BdP[2][1] * tn;
 }
@@ -378,6 +384,7 @@ static int clamp_stops(const egr_plant_model_t *m, egr_plant_state_t *s)
     s->w = 0.0;
     s->stuck = 1;
     s->hold_tl_Nm = NAN;
+    s->mid_ok = 0;
     kin_exact(m, s);
     return 1;
 }
@@ -393,23 +400,32 @@ static void slip_substep(const egr_plant_model_t *m, egr_plant_state_t *s, doubl
      * the Stribeck region the level is constant and the midpoint angle is
      * theta0 + w0 h/2; near stick a predictor step gives the midpoint speed. */
     if (fabs(w0) >= m->ws_cut) {
-        double dth = 0.5 * w0 * m->h;
+        double dth = w0 * (0.5 * m->h);
         tn = dir * (m->p.Tc_Nm + tcol * (s->s_phi + s->c_phi * dth * m->inv_n)) +
              s->spring_el + s->dspring * dth + tl;
     } else {
-        tn = dir * (stribeck_level(m, w0) + tcol * s->s_phi) + s->spring_el + tl;
-        lin_step(m, i0, w0, th0, duty, tn, x1);
+        /* The predictor holds the previous sub-step's midpoint torque (h/2
+         * before w0: an O(h) error, still an O(h^2) midpoint speed), so it
+         * waits neither for an exp() nor for the spring at theta0. */
+        const double tn0 = s->mid_ok ? s->mid_tn + tl :
+                                       dir * (stribeck_level(m, w0) + tcol * s->s_phi) + s->spring_el + tl;
+        lin_step(m, i0, w0, th0, duty, tn0, x1);
         double wm = 0.5 * (w0 + x1[1]);
         if (wm * dir < 0.0) wm = 0.0;
         double dth = 0.5 * (x1[2] - th0);
-        tn = dir * (stribeck_level(m, wm) + tcol * (s->s_phi + s->c_phi * dth * m->inv_n)) +
-             s->spring_el + s->dspring * dth + tl;
+        /* the Stribeck part added last: one multiply and one add after the exp() */
+        tn = (dir * (m->p.Tc_Nm + tcol * (s->s_phi + s->c_phi * dth * m->inv_n)) + s->spring_el +
+              s->dspring * dth + tl) +
+             dir * (m->p.Ts_Nm - m->p.Tc_Nm) * stribeck_exp(m, wm);
     }
+    s->mid_tn = tn - tl;
+    s->mid_ok = 1;
     lin_step(m, i0, w0, th0, duty, tn, x1);
 
     s->i = x1[0];
     if (x1[1] * dir < 0.0) {
         /* speed crosses zero inside the sub-step: stick or reverse */
+        s->mid_ok = 0;
         double f = w0 / (w0 - x1[1]);
         double thc = th0 + 0.5 * w0 * f * m->h;
         s->w = 0.0;
@@ -440,7 +456,7 @@ static int slide_period(const egr_plant_model_t *m, egr_plant_state_t *s, double
 {
     const double w0 = s->w, th0 = s->theta, dir = copysign(1.0, w0); /* w0 != 0 past the next line */
     if (w0 * dir < m->ws_fast) return 0;
-    const double tcol = m->p.spring_coulomb_Nm, dth = 0.5 * w0 * m->period_s;
+    const double tcol = m->p.spring_coulomb_Nm, dth = w0 * (0.5 * m->period_s); /* one multiply after w0 */
     double tn;
     if (s->anchor_tag == s->kin_periods) {
         /* 1.5 periods of travel from the anchor: the Taylor remainders are
@@ -464,6 +480,7 @@ static int slide_period(const egr_plant_model_t *m, egr_plant_state_t *s, double
         s->a_e0 = m->p.Tc_Nm + tcol * s->s_phi;
         s->a_e1 = tcol * s->c_phi * m->inv_n;
         s->anchor_tag = s->kin_periods + 1u;
+        s->mid_ok = 0;
     }
     s->i = x1[0];
     s->w = x1[1];
@@ -512,7 +529,20 @@ static void lugre_substep(const egr_plant_model_t *m, egr_plant_state_t *s, doub
     s->lugre_friction_Nm = fb + m->p.B_Nm_s_per_rad * s->w;
 }
 
-void egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s, double duty, double TL_Nm)
+/* Every sub-step of a period: out of line, so that in a flattened loop the
+ * duty and the loop's other values need not stay live (and spilled) across it */
+static __attribute__((noinline)) void substeps(const egr_plant_model_t *m, egr_plant_state_t *s, double duty,
+                                               double tl)
+{
+    const int karnopp = m->p.friction_model != EGR_FRICTION_LUGRE;
+    for (int k = 0; k < m->substeps; k++) {
+        if (!karnopp) lugre_substep(m, s, duty, tl);
+        else if (s->stuck) stuck_substep(m, s, duty, tl);
+        else slip_substep(m, s, duty, tl);
+    }
+}
+
+double egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s, double duty, double TL_Nm)
 {
     if (!(fabs(duty) <= 1.0)) duty = duty > 1.0 ? 1.0 : (duty < -1.0 ? -1.0 : 0.0); /* NaN: 0 */
     s->tl_Nm = TL_Nm;
@@ -539,16 +569,10 @@ void egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s, double dut
             /* decays to 0 while stuck: stop at 1e-200 rad/s, before the
              * subnormals (each costs ~100 cycles, a held valve got 2.5x slower) */
             s->speed_filt = fabs(s->speed_filt) > 1e-200 ? m->speed_beta * s->speed_filt : 0.0;
-            return;
+            return i1;
         }
     }
-    if (!(m->fast_paths && karnopp && !s->stuck && slide_period(m, s, duty, TL_Nm))) {
-        for (int k = 0; k < m->substeps; k++) {
-            if (!karnopp) lugre_substep(m, s, duty, TL_Nm);
-            else if (s->stuck) stuck_substep(m, s, duty, TL_Nm);
-            else slip_substep(m, s, duty, TL_Nm);
-        }
-    }
+    if (!(m->fast_paths && karnopp && !s->stuck && slide_period(m, s, duty, TL_Nm))) substeps(m, s, duty, TL_Nm);
     /* keep the incremental sin/cos on the unit circle: a rotation drifts by
      * ~1e-16, so every 64 periods is plenty and keeps this off the hot chain */
     if ((++s->kin_periods & 63u) == 0) {
@@ -560,6 +584,7 @@ void egr_plant_step(const egr_plant_model_t *m, egr_plant_state_t *s, double dut
     s->pos_true_pct = m->pct_at_c0 - m->pct_per_c * s->c_phi;
     s->pos_filt_pct = s->pos_true_pct + m->pos_beta * (s->pos_filt_pct - s->pos_true_pct);
     s->speed_filt = s->w + m->speed_beta * (s->speed_filt - s->w);
+    return s->i;
 }
 
 uint16_t egr_plant_position_adc(const egr_plant_model_t *m, const egr_plant_state_t *s)
@@ -570,12 +595,13 @@ uint16_t egr_plant_position_adc(const egr_plant_model_t *m, const egr_plant_stat
     return !(xr >= 0.5) ? 0u : (xr >= m->adc_max ? (uint16_t)m->adc_max : (uint16_t)(int32_t)xr);
 }
 
-void egr_plant_sense_except_position(const egr_plant_model_t *m, egr_plant_state_t *s, egr_plant_sensors_t *out)
+void egr_plant_sense_except_position(const egr_plant_model_t *m, egr_plant_state_t *s, double current_A,
+                                     egr_plant_sensors_t *out)
 {
     const egr_plant_params_t *p = &m->p;
     double noise = p->current_noise_A > 0.0 ? p->current_noise_A * rng_normal(m, s) : 0.0;
     /* i + 0.0 is i (but for the sign of a zero): no add on the loop's critical path */
-    const double i = p->current_offset_A != 0.0 ? s->i + p->current_offset_A : s->i;
+    const double i = p->current_offset_A != 0.0 ? current_A + p->current_offset_A : current_A;
     out->current_meas_A = i + noise;
     out->vbat_V = p->vbat_V; /* an ideal supply: egr_sil_run relies on it being constant */
     out->speed_meas_radps = s->speed_filt;
@@ -584,7 +610,7 @@ void egr_plant_sense_except_position(const egr_plant_model_t *m, egr_plant_state
 void egr_plant_sense(const egr_plant_model_t *m, egr_plant_state_t *s, egr_plant_sensors_t *out)
 {
     out->pos_adc = egr_plant_position_adc(m, s);
-    egr_plant_sense_except_position(m, s, out);
+    egr_plant_sense_except_position(m, s, s->i, out);
 }
 
 /* Friction and spring torque at the state's instant. Only records need them,
