@@ -100,12 +100,12 @@ def test_bench_aborts_when_the_valve_does_not_move() -> None:
     msg = str(e.value)
     # the phase it was in (not the abort code's phase 6) and why: the breakaway needs more than i_max
     assert msg.startswith("identification aborted in phase 1 (Stribeck sweep) step 0:"), msg
-    assert "opening the valve from 0 % needs 27.4 A (spring + static friction), more than i_max_A = 20 A" in msg
+    assert "opening the valve from 0 % needs 27.44 A (spring + static friction), more than i_max_A = 20 A" in msg
 
 
 def test_bench_abort_names_i_max_only_when_it_is_the_cause() -> None:
-    # i_max 12 A: it opens a little, then the rising spring plus Ts need more than 12 A
-    with pytest.raises(EgrctlError, match=r"needs 12\.\d A \(spring \+ static friction\), more than i_max_A = 12 A"):
+    # i_max 12 A: it opens a little (3.5 %), then the rising spring plus Ts need more than 12 A
+    with pytest.raises(EgrctlError, match=r"needs 12\.\d\d A \(spring \+ static friction\), more than i_max_A = 12 A"):
         run_bench(_valve("default").with_params(i_max_A=12.0))
     # a position sensor that reads nothing: the valve moves, the firmware sees no motion; i_max is not the cause
     v = _valve("default").with_params(pos_adc_at_0pct=500.0, pos_adc_at_100pct=501.0)
@@ -480,7 +480,7 @@ def test_aborted_bench_run_leaves_nothing(tmp_path: Path) -> None:
     valve.write_text("\n".join(lines) + "\n")
     r = _cli("identify", "--valve", str(valve), "--json", str(tmp_path / "out" / "id.json"))
     line = _one_error(r, "did not move")
-    assert "needs 27.4 A (spring + static friction), more than i_max_A = 20 A" in line
+    assert "needs 27.44 A (spring + static friction), more than i_max_A = 20 A" in line
     assert _tree(tmp_path) == ["stuck.toml"]
 
 

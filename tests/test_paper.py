@@ -93,6 +93,19 @@ def test_setpoint_forms_and_overrides(valve):
     assert soft["metrics"]["final_pct"] != pytest.approx(arr["metrics"]["final_pct"])
 
 
+@pytest.mark.parametrize("start,target", [(0.0, 100.0), (100.0, 0.0)])
+def test_end_stop_stall_keeps_the_true_current_near_the_limit(valve, start, target):
+    # proposed runs into the end stop at speed: the back-EMF the current PI's integrator holds
+    # vanishes, the current rises ~5 A per tick; the over-current unwind (current_loop.h)
+    # caps the peak (28.8 A for 1.1 ms above 20.5 A without it)
+    a = simulate(valve, "proposed", target, 0.5, from_pct=start)["arrays"]
+    i = np.abs(a["current_A"])
+    assert i.max() < valve.params["i_max_A"] + 4.5
+    assert np.count_nonzero(i > valve.params["i_max_A"] + 0.5) * 50e-6 <= 0.3e-3
+    off = simulate(valve, "proposed", target, 0.5, from_pct=start, options={"current_loop.over_A": 1e3})["arrays"]
+    assert np.abs(off["current_A"]).max() > valve.params["i_max_A"] + 1.5  # the test can fail
+
+
 def test_sensor_fault_puts_output_in_safe_state(valve):
     r = simulate(valve, "proposed", 60.0, 0.6, adc_fault_at_s=0.3, adc_fault_value=1023)
     a = r["arrays"]

@@ -20,6 +20,7 @@ void egrfw_ctrl_cfg_default(egrfw_ctrl_cfg_t *cfg)
     cfg->current_loop.ki_V_per_As = 0.10f * wc;    /* R*wc */
     cfg->current_loop.ts_s = 50.0e-6f;
     cfg->current_loop.i_max_A = 20.0f;
+    cfg->current_loop.over_A = 2.0f;
     cfg->current_loop.vbat_min_V = 6.0f;
 
     cfg->cascade.kp_pos_radps_per_pct = 3.2f;

@@ -4,7 +4,7 @@
 int egrfw_current_loop_init(egrfw_current_loop_t *cl, const egrfw_current_loop_cfg_t *cfg)
 {
     egrfw_pi_cfg_t pc;
-    if (!egrfw_is_pos(cfg->i_max_A) || !egrfw_is_pos(cfg->vbat_min_V)) {
+    if (!egrfw_is_pos(cfg->i_max_A) || !egrfw_is_pos(cfg->vbat_min_V) || !egrfw_is_nonneg(cfg->over_A)) {
         return EGRFW_ERR_PARAM;
     }
     pc.kp = cfg->kp_V_per_A;
@@ -32,7 +32,11 @@ float egrfw_current_loop_step(egrfw_current_loop_t *cl, float i_ref_A, float i_m
 {
     const float vb = egrfw_maxf(vbat_V, cl->cfg.vbat_min_V);  /* NaN vbat -> vbat_min */
     const float i_ref = egrfw_clampf(i_ref_A, -cl->cfg.i_max_A, cl->cfg.i_max_A);
-    const float v = egrfw_pi_step_ex(&cl->pi, i_ref - i_meas_A, cl->cfg.ki_V_per_As, -vb, vb);
+    float v;
+    if (egrfw_absf(i_meas_A) > cl->cfg.i_max_A + cl->cfg.over_A) {
+        cl->pi.integ *= 0.25f;
+    }
+    v = egrfw_pi_step_ex(&cl->pi, i_ref - i_meas_A, cl->cfg.ki_V_per_As, -vb, vb);
     /* The 20 kHz loop's critical path is i_meas -> duty: times 1/vb, not / vb
      * (the division waits only on the battery voltage), and from the PI output
      * before its +-vb limits with selects at them, not a second clamp; at the

@@ -9,7 +9,31 @@ static egrfw_current_loop_cfg_t cfg_default(void)
     c.ts_s = 50.0e-6f;
     c.i_max_A = 20.0f;
     c.vbat_min_V = 6.0f;
+    c.over_A = 2.0f;
     return c;
+}
+
+/* over-current (stalled motor: the back-EMF the integrator holds is gone): the
+ * integrator is cut to a quarter per tick above i_max + over_A, not below */
+static void test_cl_over_current_unwinds(void **state)
+{
+    egrfw_current_loop_t a;
+    egrfw_current_loop_cfg_t c = cfg_default();
+    float integ;
+    (void)state;
+    assert_int_equal(egrfw_current_loop_init(&a, &c), EGRFW_OK);
+    a.pi.integ = 10.0f;  /* ~ the back-EMF at speed */
+    (void)egrfw_current_loop_step(&a, 20.0f, 21.9f, 12.0f);
+    integ = a.pi.integ;
+    assert_true(integ > 9.9f);  /* within the margin: normal PI */
+    (void)egrfw_current_loop_step(&a, 20.0f, 22.5f, 12.0f);
+    assert_true(a.pi.integ < 0.3f * integ);
+    assert_true(a.duty < 0.3f);
+    a.pi.integ = -10.0f;  /* and in reverse */
+    (void)egrfw_current_loop_step(&a, -20.0f, -22.5f, 12.0f);
+    assert_true(a.pi.integ > -3.0f);
+    c.over_A = -1.0f;
+    assert_int_equal(egrfw_current_loop_init(&a, &c), EGRFW_ERR_PARAM);
 }
 
 static void test_cl_vbat_compensation(void **state)
@@ -111,6 +135,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_cl_vbat_compensation),
+        cmocka_unit_test(test_cl_over_current_unwinds),
         cmocka_unit_test(test_cl_current_limit),
         cmocka_unit_test(test_cl_duty_and_voltage_limits),
         cmocka_unit_test(test_cl_full_duty_at_the_limit),

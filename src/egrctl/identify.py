@@ -130,7 +130,7 @@ def _abort_message(valve: Valve, ident: Any, state: Any, codes: np.ndarray) -> s
         if need > p["i_max_A"]:
             msg += (
                 f"; {'opening' if opening else 'closing'} the valve from {state.pos_true_pct:.3g} % needs "
-                f"{need:.3g} A (spring + static friction), more than i_max_A = {p['i_max_A']:g} A"
+                f"{need:.2f} A (spring + static friction), more than i_max_A = {p['i_max_A']:g} A"
             )
     return msg
 

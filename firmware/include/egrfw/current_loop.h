@@ -4,6 +4,9 @@
  * on +-vbat), which is scaled by 1/(measured battery voltage) (guarded by
  * vbat_min_V) so the loop gain does not depend on the supply (9..16 V).
  * Pole-zero-cancelling tuning: kp = L*wc, ki = R*wc (computed off-target).
+ * Over-current: when |i_meas| exceeds i_max + over_A (the motor stalled at an end
+ * stop: its back-EMF, held in the integrator, is gone) the integrator is cut to a
+ * quarter per tick, so the current does not overshoot the limit by ~9 A for ~1 ms.
  */
 #ifndef EGRFW_CURRENT_LOOP_H
 #define EGRFW_CURRENT_LOOP_H
@@ -18,6 +21,7 @@ typedef struct {
     float ts_s;          /* sample time, s (50e-6) */
     float i_max_A;       /* current reference limit, A (> 0) */
     float vbat_min_V;    /* battery voltage floor used for the division, V (> 0) */
+    float over_A;        /* over-current margin above i_max_A, A (>= 0) */
 } egrfw_current_loop_cfg_t;
 
 typedef struct {
