@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import itertools
 import math
+import os
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -13,7 +16,7 @@ from ._native import ffi, lib
 from .calibration import Calibration
 from .errors import EgrctlError
 from .metrics import Segment, paper_band_pct, segments_from_setpoint, step_metrics
-from .plant import PERIOD_S, _check_position, c_model, c_state, channel_arrays, new_record
+from .plant import PERIOD_S, RECORD_FLOAT, _check_position, c_model, c_state, channel_arrays, new_record
 from .tuning import firmware_config, new_controller
 from .valve import Valve
 
@@ -104,6 +107,110 @@ def setpoint_array(setpoint: Any, n: int, start_pct: float = 0.0, min_samples: i
     return arr
 
 
+CHUNK_PERIODS = 200_000  # 10 simulated s per C call: the unit of progress of a long run
+_C_PTR = {np.dtype(np.uint32): "uint32_t *", np.dtype(np.uint8): "uint8_t *", np.dtype(np.float64): "double *"}
+
+
+@dataclass(frozen=True)
+class _Inputs:
+    """The inputs of a whole run, one value per period or per setpoint change."""
+
+    setpoint_at: np.ndarray  # uint32 period indices of the setpoint changes
+    setpoint_pct: np.ndarray
+    current_ref_A: np.ndarray | None
+    load_Nm: np.ndarray | None
+    adc_fault_from: int
+    adc_fault_value: int
+
+
+def _ptr(a: np.ndarray | None, ctype: str = "double *") -> Any:
+    return ffi.NULL if a is None else ffi.cast(ctype, ffi.from_buffer(a))
+
+
+def _c_record(ctype: str, arrays: dict[str, np.ndarray], names: Sequence[str], j0: int) -> Any:
+    """A C record struct whose channels point at arrays[name][j0:]."""
+    rec = ffi.new(ctype)
+    for k in names:
+        a = arrays[k][j0:]
+        setattr(rec, FW_C_NAME.get(k, k), _ptr(a, _C_PTR[a.dtype]))
+    return rec
+
+
+def _run_chunk(
+    model: Any,
+    state: Any,
+    ctrl: Any,
+    inp: _Inputs,
+    k0: int,
+    k1: int,
+    every: int,
+    arrays: dict[str, np.ndarray],
+    fw: dict[str, np.ndarray],
+) -> None:
+    """Periods k0..k1 of a run in one C call, which continues where the last one stopped
+    (plant and firmware state carry over; k0 is a multiple of `every`)."""
+    lo, hi = np.searchsorted(inp.setpoint_at, (k0, k1))
+    at = np.ascontiguousarray(inp.setpoint_at[lo:hi] - np.uint32(k0))
+    c = ffi.new("egr_sil_input_t *")
+    c.n = k1 - k0
+    c.setpoint_n = at.size
+    c.setpoint_at = _ptr(at if at.size else None, "uint32_t *")
+    c.setpoint_pct = _ptr(inp.setpoint_pct[lo:hi] if at.size else None)
+    c.current_ref_A = _ptr(None if inp.current_ref_A is None else inp.current_ref_A[k0:k1])
+    c.load_Nm = _ptr(None if inp.load_Nm is None else inp.load_Nm[k0:k1])
+    c.speed_valid = 1
+    c.adc_fault_from = min(max(inp.adc_fault_from - k0, 0), k1 - k0)
+    c.adc_fault_value = inp.adc_fault_value
+    c.record_every = every
+    prec = _c_record("egr_plant_record_t *", arrays, (*RECORD_FLOAT, "stuck"), k0 // every)
+    frec = _c_record("egr_sil_record_t *", fw, tuple(fw), k0 // every)
+    if lib.egr_sil_run(model, state, ctrl, c, prec, frec) != 0:
+        raise EgrctlError("the SIL run rejected its inputs")  # a bug in egrctl, not in the user's input
+
+
+# bytes per recorded period (plant and firmware channels, the setpoint) and per simulated
+# period (the setpoint and the step times while they are built; a current or load input)
+RECORD_BYTES = 8 * len(RECORD_FLOAT) + 1 + 8 * len(FW_FLOAT) + 4 + 1 + 1 + 8
+INPUT_BYTES = 16
+MEMORY_LIMIT_BYTES = 4 * 2**30  # at most; half the machine's memory if that is less
+
+
+def memory_limit_bytes() -> int:
+    try:
+        phys = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return MEMORY_LIMIT_BYTES
+    return min(MEMORY_LIMIT_BYTES, phys // 2)
+
+
+def run_bytes(n: int, record_every: int, n_inputs: int = 0) -> int:
+    """The memory a run of n periods needs, recording every record_every-th (n_inputs: per-period inputs)."""
+    return -(-n // record_every) * RECORD_BYTES + n * (INPUT_BYTES + 8 * n_inputs)
+
+
+def _check_memory(n: int, record_every: int, n_inputs: int) -> None:
+    need, limit = run_bytes(n, record_every, n_inputs), memory_limit_bytes()
+    if need <= limit:
+        return
+    fit = next(k for k in itertools.count(10, 10) if run_bytes(n, k, n_inputs) <= limit)
+    raise EgrctlError(
+        f"a {n * PERIOD_S:g} s run recorded every {'' if record_every == 1 else f'{record_every}th '}period needs "
+        f"about {need / 1e9:.1f} GB, "
+        f"over the {limit / 1e9:.1f} GB limit: record every {fit}th period or fewer (--log-every {fit})"
+    )
+
+
+def _check_current_limits(valve: Valve, options: dict[str, float] | None) -> None:
+    """A controller's current limit above the valve's would be capped by the current loop."""
+    i_max = valve.params["i_max_A"]
+    for key, value in (options or {}).items():
+        if key.endswith("i_max_A") and value > i_max * (1 + 1e-9):
+            raise EgrctlError(
+                f"controller option {key} = {value:g} A is above the valve's i_max_A = {i_max:g} A (the motor's "
+                f"maximum current, which the current loop enforces); change i_max_A in {valve.source} instead"
+            )
+
+
 MIN_DURATION_S = 2 * PERIOD_S  # a run must have two samples to be judged
 
 
@@ -134,6 +241,7 @@ def simulate(
     adc_fault_value: int = 1023,
     band_pct: float | None = None,
     record_every: int = 1,
+    progress: Callable[[int, int], None] | None = None,
 ) -> dict[str, Any]:
     """Closed-loop run wholly in C. Returns {"arrays": {...}, "metrics": {...}, ...}.
 
@@ -145,37 +253,26 @@ def simulate(
     Metrics say the `mode`: without a position setpoint ("current", "off") the step metrics
     (setpoint, error, hunting, settling, overshoot) are None and `segments` is empty.
     record_every > 1 keeps every N-th sample only (long runs, sweeps); metrics use what is kept.
+    progress(done, n) is called after each CHUNK_PERIODS periods (the run is several C calls).
     """
     n = _duration(duration)
     if not isinstance(record_every, (int, np.integer)) or record_every < 1:
         raise EgrctlError(f"record_every must be a whole number >= 1, got {record_every!r}")
     if n < 2 * record_every:
         raise EgrctlError(f"a {n * PERIOD_S:g} s run recorded every {record_every} periods keeps fewer than 2 samples")
+    _check_memory(n, int(record_every), (current_ref_A is not None) + (load_Nm is not None))
     start = _check_position(from_pct)
     sp = setpoint_array(setpoint, n, start, 2 * int(record_every))
     cfg = firmware_config(valve, controller, calibration, options)
+    _check_current_limits(valve, options)
     ctrl = new_controller(cfg, options)
     model = c_model(valve, substeps)
     state = c_state(model, start, seed)
     n_rec = -(-n // record_every)
-    rec = new_record(n_rec)
-    arrays = rec.arrays
-    arrays["setpoint_pct"] = sp[::record_every]
+    arrays = new_record(n_rec).arrays
     fw = channel_arrays(
         n_rec, {**dict.fromkeys(FW_FLOAT, np.float64), "flags": np.uint32, "mode": np.uint8, "in_band": np.uint8}
     )
-    frec = ffi.new("egr_sil_record_t *")
-    ctypes = {np.dtype(np.uint32): "uint32_t *", np.dtype(np.uint8): "uint8_t *", np.dtype(float): "double *"}
-    for k, a in fw.items():
-        setattr(frec, FW_C_NAME.get(k, k), ffi.cast(ctypes[a.dtype], ffi.from_buffer(a)))
-    keep: list[np.ndarray] = []
-
-    def ptr(a: np.ndarray | None) -> Any:
-        if a is None:
-            return ffi.NULL
-        keep.append(a)
-        return ffi.cast("double *", ffi.from_buffer(a))
-
     cur = None
     if current_ref_A is not None:
         cur = np.ascontiguousarray(np.broadcast_to(np.asarray(current_ref_A, dtype=float), (n,)))
@@ -192,26 +289,22 @@ def simulate(
         load = np.ascontiguousarray(np.broadcast_to(np.asarray(load_Nm, dtype=float), (n,)))
         if not np.all(np.isfinite(load)):
             raise EgrctlError("load torque contains NaN or infinite values")
-    inp = ffi.new("egr_sil_input_t *")
-    inp.n = n
     # the setpoint as its changes (period indices fit uint32: runs are at most 3600 s)
-    at = np.concatenate(([0], np.flatnonzero(sp[1:] != sp[:-1]) + 1))
     assert n <= np.iinfo(np.uint32).max
-    at = at.astype(np.uint32)
+    at = np.concatenate(([0], np.flatnonzero(sp[1:] != sp[:-1]) + 1)).astype(np.uint32)
     sp_val = np.ascontiguousarray(sp[at])
-    keep.append(at)
-    inp.setpoint_n = at.size
-    inp.setpoint_at = ffi.cast("uint32_t *", ffi.from_buffer(at))
-    inp.setpoint_pct = ptr(sp_val)
-    inp.current_ref_A = ptr(cur)
-    inp.load_Nm = ptr(load)
-    inp.speed_valid = 1
-    inp.adc_fault_from = n if adc_fault_at_s is None else int(round(adc_fault_at_s / PERIOD_S))
-    inp.adc_fault_value = int(adc_fault_value)
-    inp.record_every = int(record_every)
+    fault_from = n if adc_fault_at_s is None else int(round(adc_fault_at_s / PERIOD_S))
+    inputs = _Inputs(at, sp_val, cur, load, fault_from, int(adc_fault_value))
+    arrays["setpoint_pct"] = np.ascontiguousarray(sp[::record_every])
+    if progress is not None:
+        progress(0, n)
     wall0 = time.perf_counter()
-    if lib.egr_sil_run(model, state, ctrl, inp, rec.c, frec) != 0:
-        raise EgrctlError("the SIL run rejected its inputs")  # a bug in egrctl, not in the user's input
+    chunk = record_every * -(-CHUNK_PERIODS // record_every)  # records stay aligned across calls
+    for k0 in range(0, n, chunk):
+        k1 = min(k0 + chunk, n)
+        _run_chunk(model, state, ctrl, inputs, k0, k1, record_every, arrays, fw)
+        if progress is not None:
+            progress(k1, n)
     wall = time.perf_counter() - wall0
     arrays.update(fw)
     t = arrays["t"]
