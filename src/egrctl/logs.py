@@ -18,7 +18,11 @@ that disagrees in unit or sign with the motor speed implied by `position_pct`
 through the crank kinematics of the valve (e.g. a speed in rad/s), and a
 `current_A` of inverted sign (friction that would come out negative).
 
-In MDF4 files `time_s` may also be the master channel (the timestamps).
+In MDF4 files `time_s` may also be the master channel (the timestamps). A channel
+that declares a unit is converted from it when it is one of UNIT_FACTORS (mA, ms,
+rad/s, ...) and refused when it is not; a channel without a unit is taken as ours.
+The sample period must be that of a bench log (PERIOD_RANGE_S), which catches a
+time in ms or us.
 A channel map (TOML file with `name = "log name"` lines, optionally under a
 `[channels]` table, or `NAME=LOG_NAME` pairs separated by commas and/or
 whitespace) renames channels of CANape/INCA logs onto these names. Two of our
@@ -37,7 +41,7 @@ import math
 import re
 import sys
 import warnings
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -64,6 +68,18 @@ UNITS = {
     "speed_true_rpm": "rpm",
     "stuck": "",
     "flags": "",
+}
+# the units an MDF4 log may declare for each channel, with the factor to ours
+# (a channel without a unit is taken to be in ours)
+_ONE = {"": 1.0, "1": 1.0, "-": 1.0}
+UNIT_FACTORS: dict[str, dict[str, float]] = {
+    "time_s": {"s": 1.0, "ms": 1e-3, "us": 1e-6, "\u00b5s": 1e-6},
+    "current_A": {"A": 1.0, "mA": 1e-3},
+    "position_pct": {"%": 1.0},
+    "duty": {**_ONE, "%": 0.01},
+    "vbat_V": {"V": 1.0, "mV": 1e-3},
+    "speed_rpm": {"rpm": 1.0, "1/min": 1.0, "min-1": 1.0, "rad/s": 30.0 / math.pi},
+    "phase": _ONE,
 }
 OPTIONAL = ("speed_rpm", "phase")
 CHANNELS = REQUIRED + OPTIONAL
@@ -167,7 +183,8 @@ def _read_csv(path: Path) -> dict[str, np.ndarray]:
     return out
 
 
-def _read_mdf(path: Path, wanted: Iterable[str]) -> dict[str, np.ndarray]:
+def _read_mdf(path: Path, wanted: Iterable[str]) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+    """The channels on one time base, and the unit each declares."""
     if not path.is_file():
         raise EgrctlError(
             f"log file not found: {path}" if not path.exists() else f"{path}: is a folder, not a log file"
@@ -180,6 +197,7 @@ def _read_mdf(path: Path, wanted: Iterable[str]) -> dict[str, np.ndarray]:
     if not magic.startswith(b"MDF"):
         raise EgrctlError(f"{path}: not an MDF4 file (no MDF header; export the log as .mf4 or .csv)")
     sigs: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    units: dict[str, str] = {}
     with _quiet():
         from asammdf import MDF
 
@@ -197,6 +215,7 @@ def _read_mdf(path: Path, wanted: Iterable[str]) -> dict[str, np.ndarray]:
                     if name in names:
                         sig = mdf.get(name)
                         sigs[name] = (np.asarray(sig.samples, dtype=float), np.asarray(sig.timestamps, dtype=float))
+                        units[name] = str(sig.unit or "").strip()
             except Exception:  # noqa: BLE001
                 error = f"{path}: the MDF4 file has unreadable channel data (truncated or corrupt)"
             finally:
@@ -205,7 +224,7 @@ def _read_mdf(path: Path, wanted: Iterable[str]) -> dict[str, np.ndarray]:
             del mdf
         if error is not None:
             raise EgrctlError(error)
-    return _common_time_base(sigs, list(wanted))
+    return _common_time_base(sigs, list(wanted)), units
 
 
 def _common_time_base(sigs: dict[str, tuple[np.ndarray, np.ndarray]], order: list[str]) -> dict[str, np.ndarray]:
@@ -248,8 +267,9 @@ def read_log(
                     "each channel needs its own column"
                 )
     suffix = path.suffix.lower()
+    units: dict[str, str] = {}
     if suffix in READ_SUFFIXES and suffix != ".csv":
-        raw = _read_mdf(path, [src[c] for c in CHANNELS])
+        raw, units = _read_mdf(path, [src[c] for c in CHANNELS])
         if src["time_s"] not in raw and "__master__" in raw:
             raw[src["time_s"]] = raw["__master__"]
     elif suffix == ".csv":
@@ -265,9 +285,26 @@ def read_log(
                 hint = f" (mapped from {name!r})" if name != c else ""
                 raise EgrctlError(f"{path}: missing channel {c!r}{hint}; channels in the log: {have}")
             continue
-        log[c] = np.asarray(raw[name], dtype=float).ravel()
+        log[c] = np.asarray(raw[name], dtype=float).ravel() * _unit_factor(path, c, name, units.get(name, ""))
     validate_log(log, str(path), i_max_A, lines=raw.get("__line__"))
     return log
+
+
+def _unit_factor(path: Path, channel: str, name: str, unit: str) -> float:
+    """The factor from the unit a log channel declares to ours (1 for an undeclared unit)."""
+    known = UNIT_FACTORS.get(channel, {})
+    if not unit or unit in known:
+        return known.get(unit, 1.0)
+    hint = f" (log name {name!r})" if name != channel else ""
+    ours = UNITS[channel] or "1"
+    convertible = ", ".join(repr(u) for u in known if u) or "none"
+    raise EgrctlError(
+        f"{path}: channel {channel!r}{hint} is in unit {unit!r}, which cannot be converted to {ours!r} "
+        f"(units egrctl converts: {convertible})"
+    )
+
+
+PERIOD_RANGE_S = (1 / 40_000, 1 / 50)  # a bench log of 20 kHz..100 Hz, with a margin
 
 
 def validate_log(
@@ -301,8 +338,22 @@ def validate_log(
     if bad.size:
         k = int(bad[0]) + 1
         raise EgrctlError(f"{where}: {at(k)}: time_s is not strictly increasing ({t[k - 1]:.6g} s -> {t[k]:.6g} s)")
+    lo, hi = PERIOD_RANGE_S
+    period = float(np.median(dt))
+    if not lo <= period <= hi:
+        unit = next((u for u, f in (("ms", 1e-3), ("us", 1e-6)) if lo <= period * f <= hi), None)
+        raise EgrctlError(
+            f"{where}: time_s has a sample period of {period:.4g} s (median), outside the {lo * 1e6:g} us.."
+            f"{hi * 1e3:g} ms of a 20 kHz..100 Hz bench log"
+            + (f": the time looks like {unit}; time_s must be in s" if unit else "; time_s must be in s")
+        )
     if i_max_A is not None and math.isfinite(i_max_A):
         peak = float(np.max(np.abs(log["current_A"])))
+        if peak < 0.01 * i_max_A:
+            raise EgrctlError(
+                f"{where}: current_A peaks at {peak:.4g} A, less than 1 % of the valve's {i_max_A:g} A limit: "
+                "wrong unit? (the channel must be in A; an MDF4 channel declared mA must hold mA)"
+            )
         if peak > 5.0 * i_max_A:
             raise EgrctlError(
                 f"{where}: current_A peaks at {peak:.4g}, more than 5x the valve's {i_max_A:g} A limit: "
@@ -323,18 +374,29 @@ def validate_log(
         raise EgrctlError(f"{where}: vbat_V spans {np.min(vb):.4g}..{np.max(vb):.4g}: must be in V (0..100)")
 
 
-def write_log(path: str | Path, log: dict[str, np.ndarray]) -> Path:
-    """Write CSV or MDF4 (by suffix), atomically."""
+CSV_CHUNK_ROWS = 200_000
+
+
+def write_log(path: str | Path, log: dict[str, np.ndarray], progress: Callable[[int, int], None] | None = None) -> Path:
+    """Write CSV or MDF4 (by suffix), atomically; progress(rows written, rows) as it goes."""
     path = Path(path)
     suffix = path.suffix.lower()
     names = [c for c in CHANNELS if c in log] + [c for c in log if c not in CHANNELS]
     tmp = path.with_name(path.name + ".tmp" + path.suffix)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
+        cols = [np.asarray(log[c], dtype=float) for c in names]
+        n = cols[0].size
+        if progress is not None:
+            progress(0, n)
         if suffix == ".csv":
-            data = np.column_stack([np.asarray(log[c], dtype=float) for c in names])
             fmt = ["%.9g" if c == "time_s" else "%.7g" for c in names]
-            np.savetxt(tmp, data, delimiter=",", header=",".join(names), comments="", fmt=fmt)
+            with tmp.open("w") as f:
+                f.write(",".join(names) + "\n")
+                for a in range(0, n, CSV_CHUNK_ROWS):  # a block at a time: progress, and no copy of the whole log
+                    np.savetxt(f, np.column_stack([c[a : a + CSV_CHUNK_ROWS] for c in cols]), delimiter=",", fmt=fmt)
+                    if progress is not None:
+                        progress(min(a + CSV_CHUNK_ROWS, n), n)
         elif suffix in LOG_SUFFIXES:
             from asammdf import MDF, Signal
 
