@@ -15,7 +15,7 @@ from egrctl.errors import EgrctlError
 from egrctl.identify import analyse, run_bench, true_values
 from egrctl.logs import parse_channel_map, read_log, write_log
 from egrctl.sil import simulate
-from egrctl.valve import load_valve
+from egrctl.valve import Valve, load_valve
 
 ROOT = Path(__file__).resolve().parents[1]
 VALVES = ["default", "high_friction", "low_friction"]
@@ -108,7 +108,8 @@ def test_bench_abort_names_i_max_only_when_it_is_the_cause() -> None:
     with pytest.raises(EgrctlError, match=r"needs 12\.\d A \(spring \+ static friction\), more than i_max_A = 12 A"):
         run_bench(_valve("default").with_params(i_max_A=12.0))
     # a position sensor that reads nothing: the valve moves, the firmware sees no motion; i_max is not the cause
-    v = _valve("default").with_params(pos_adc_at_0pct=500.0, pos_adc_at_100pct=501.0)
+    d = _valve("default")  # (a valve file refuses a 1-count stroke: built in memory)
+    v = Valve(d.name, {**d.params, "pos_adc_at_0pct": 500.0, "pos_adc_at_100pct": 501.0}, d.friction_model, d.source)
     with pytest.raises(EgrctlError) as e:
         run_bench(v)
     assert "did not move" in str(e.value) and "i_max_A" not in str(e.value)

@@ -8,6 +8,7 @@ is used by the controllers (`i_max_A`).
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -36,7 +37,7 @@ class Field:
 
 SCHEMA: tuple[Field, ...] = (
     Field("supply", "vbat_V", 0.0, 60.0, True, help="battery voltage"),
-    Field("motor", "kt_Nm_per_A", 0.0, 10.0, True, help="torque constant (= ke)"),
+    Field("motor", "kt_Nm_per_A", 1e-3, 10.0, help="torque constant (= ke)"),
     Field("motor", "R_ohm", 0.0, 100.0, True, help="armature resistance"),
     Field("motor", "L_H", 0.0, 1.0, True, help="armature inductance"),
     Field("motor", "i_max_A", 0.0, 500.0, True, help="motor maximum current"),
@@ -63,6 +64,7 @@ SCHEMA: tuple[Field, ...] = (
     Field("sensors", "speed_lag_s", 0.0, 1.0, help="bench speed sensor lag"),
 )
 FIELDS = {f.key: f for f in SCHEMA}
+MIN_ADC_SPAN = 100  # position ADC counts over the stroke
 SECTIONS = sorted({f.section for f in SCHEMA})
 
 
@@ -130,10 +132,11 @@ def validate(valve: Valve) -> None:
             f"{p['crank_angle0_deg'] + p['travel_deg']:g} must be <= 180 (lift must grow with angle)"
         )
     full = 2 ** int(p["pos_adc_bits"]) - 1
-    if not p["pos_adc_at_0pct"] < p["pos_adc_at_100pct"] <= full:
+    if not p["pos_adc_at_0pct"] + MIN_ADC_SPAN <= p["pos_adc_at_100pct"] <= full:
         raise EgrctlError(
-            f"{valve.source}: [sensors] pos_adc_at_100pct = {p['pos_adc_at_100pct']:g} must be above "
-            f"pos_adc_at_0pct = {p['pos_adc_at_0pct']:g} and at most {full} for {int(p['pos_adc_bits'])} bits"
+            f"{valve.source}: [sensors] pos_adc_at_100pct = {p['pos_adc_at_100pct']:g} must be at least "
+            f"{MIN_ADC_SPAN} counts above pos_adc_at_0pct = {p['pos_adc_at_0pct']:g} (at most 1 % of stroke per "
+            f"count) and at most {full} for {int(p['pos_adc_bits'])} bits"
         )
     if valve.friction_model not in FRICTION_MODELS:
         raise EgrctlError(
@@ -180,6 +183,34 @@ def load_valve(path: str | Path) -> Valve:
     if Path(path).suffix.lower() != ".toml":
         raise EgrctlError(f"{path}: a valve file is TOML and ends in .toml")
     return parse_valve(read_toml(path, "valve file"), str(path))
+
+
+BREAKAWAY_CHECK_PCT = tuple(range(0, 101, 5))
+
+
+def breakaway_warning(valve: Valve) -> str | None:
+    """Where the motor at i_max_A cannot break the valve away opening from rest, or None."""
+    from .sweep import breakaway_margin_Nm
+
+    p = valve.params
+    short = {x: breakaway_margin_Nm(valve, (x,)) for x in BREAKAWAY_CHECK_PCT}
+    bad = [x for x, m in short.items() if m > 0]
+    if not bad:
+        return None
+    worst = max(bad, key=lambda x: short[x])
+    need = p["i_max_A"] + short[worst] / p["kt_Nm_per_A"]
+    grid = f"{BREAKAWAY_CHECK_PCT[0]}..{BREAKAWAY_CHECK_PCT[-1]} % in {BREAKAWAY_CHECK_PCT[1]} % steps"
+    return (
+        f"valve {valve.name}: at i_max_A = {p['i_max_A']:g} A the motor cannot open it from rest at {len(bad)} of "
+        f"{len(BREAKAWAY_CHECK_PCT)} positions ({grid}, from {bad[0]} %); it needs up to {need:.1f} A (at {worst} %)"
+    )
+
+
+def warn_breakaway(valve: Valve) -> None:
+    """breakaway_warning as one `egrctl: warning:` line on stderr."""
+    msg = breakaway_warning(valve)
+    if msg:
+        sys.stderr.write(f"egrctl: warning: {msg}\n")
 
 
 def default_valve_path() -> Path:
