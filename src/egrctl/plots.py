@@ -57,10 +57,11 @@ def plot_ramp(ramp: dict[str, np.ndarray], res: dict[str, float], path: Path, ti
     return save_figure(fig, path)
 
 
-def _response_axes(ax: np.ndarray, a: dict[str, np.ndarray], label: str, color: str) -> None:
+def _response_axes(ax: np.ndarray, a: dict[str, np.ndarray], label: str, color: str, setpoint: bool = True) -> None:
     t = a["t"]
     ax[0].plot(t, a["position_pct"], color=color, lw=1.2, label=f"{label}: position (true)")
-    ax[0].plot(t, a["setpoint_pct"], color="k", ls="--", lw=0.8, label="setpoint")
+    if setpoint:
+        ax[0].plot(t, a["setpoint_pct"], color="k", ls="--", lw=0.8, label="setpoint")
     ax[1].plot(t, a["current_meas_A"], color=color, lw=0.7, alpha=0.75, label="measured current")
     ax[1].plot(t, a["current_ref_A"], color="k", lw=0.9, ls="--", label="current reference")
 
@@ -76,20 +77,27 @@ def _finish(fig: plt.Figure, ax: np.ndarray, title: str) -> None:
     fig.tight_layout()
 
 
+def metrics_title(m: dict) -> str:
+    """The metrics of one step (a segment of egrctl.sil.simulate) as a plot title."""
+    st = m.get("settling_time_s")
+    step = f"last step ({m['t0']:g} s -> {m['setpoint_pct']:g} %)" if m.get("t0") else f"{m['setpoint_pct']:g} %"
+    return (
+        f"{step}: final {m['final_pct']:.2f} %, pp {m['pp_last_1s_pct']:.2f} % over its last "
+        f"{m['pp_window_s']:.2g} s, settling {'never' if st is None else f'{st:.3f} s'}"
+    )
+
+
 def plot_response(a: dict[str, np.ndarray], path: Path, title: str, metrics: dict | None = None) -> Path:
-    """Position and setpoint, current reference and measurement, speed."""
+    """Position, current reference and measurement, speed; with the metrics of the last
+    setpoint step (a segment of egrctl.sil.simulate: t0, setpoint_pct and its metrics), the
+    setpoint and those metrics too (None: a run without a setpoint)."""
     fig, ax = plt.subplots(3, 1, figsize=(9, 7.5), sharex=True)
-    _response_axes(ax, a, "valve", "tab:blue")
+    _response_axes(ax, a, "valve", "tab:blue", setpoint=metrics is not None)
     ax[0].plot(a["t"], a["position_meas_pct"], color="tab:orange", lw=0.6, alpha=0.8, label="position (sensor)")
     ax[2].plot(a["t"], a["speed_rpm"], color="purple", lw=0.8, label="motor speed")
     ax[2].set_ylabel("speed [rpm]")
     if metrics:
-        st = metrics.get("settling_time_s")
-        ax[0].set_title(
-            f"final {metrics['final_pct']:.2f} %, pp(1 s) {metrics['pp_last_1s_pct']:.2f} %, "
-            f"settling {'never' if st is None else f'{st:.3f} s'}",
-            fontsize=9,
-        )
+        ax[0].set_title(metrics_title(metrics), fontsize=9)
     _finish(fig, ax, title)
     return save_figure(fig, path)
 
