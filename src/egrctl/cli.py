@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -72,14 +73,51 @@ def _json_default(o: Any) -> Any:
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
+class Progress:
+    """Feedback for a long step, on stderr: a rich progress bar on a terminal, else one
+    line `egrctl: LABEL...`. Nothing shows until the first call (a step that fails its
+    checks first stays silent); the bar goes when the `with` block ends."""
+
+    def __init__(self, label: str) -> None:
+        self.label = label
+        self._bar: Any = None
+        self._task: Any = None
+        self._started = False
+
+    def __call__(self, done: int, total: int) -> None:
+        if not self._started:
+            self._started = True
+            if sys.stderr.isatty():
+                from rich.console import Console
+                from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn, TimeRemainingColumn
+
+                cols = (TextColumn(self.label), BarColumn(), TaskProgressColumn(), TimeRemainingColumn())
+                self._bar = Progress(*cols, console=Console(stderr=True), transient=True)
+                self._bar.start()
+                self._task = self._bar.add_task(self.label, total=total)
+            else:
+                sys.stderr.write(f"egrctl: {self.label}...\n")
+                sys.stderr.flush()
+        if self._bar is not None:
+            self._bar.update(self._task, completed=done, total=total)
+
+    def __enter__(self) -> Progress:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._bar is not None:
+            self._bar.stop()
+
+
 # ---------------------------------------------------------------- valve show
 
 
 def cmd_valve_show(args: argparse.Namespace) -> int:
     from .plant import derived
-    from .valve import load_valve
+    from .valve import load_valve, warn_breakaway
 
     valve = load_valve(args.file)
+    warn_breakaway(valve)
     d = derived(valve)
     if args.json:
         print(json.dumps({"name": valve.name, **d}, indent=2, default=str))
@@ -186,6 +224,13 @@ def _extra_commands() -> list[Callable[[Any], None]]:
     return [importlib.import_module(name).register for name in COMMAND_MODULES]
 
 
+def _drop_stdout() -> None:
+    """Point stdout at /dev/null, so that flushing it at exit cannot raise again."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    os.close(devnull)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = build_parser()
     args = ap.parse_args(argv)
@@ -197,13 +242,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if getattr(args, "valve", None) is None and hasattr(args, "_default_valve"):
             args.valve = str(args._default_valve())
-        return func(args)
+        rc = func(args)
+        sys.stdout.flush()  # a closed pipe shows here, not as noise at exit
+        return rc
     except EgrctlError as e:
         sys.stderr.write(f"egrctl: error: {e}\n")
         return 2
     except KeyboardInterrupt:
         sys.stderr.write("egrctl: interrupted\n")
         return 130
+    except BrokenPipeError:  # the reader of stdout went away (`| head`): stop quietly, as cat does
+        _drop_stdout()
+        return 141  # 128 + SIGPIPE
+    except MemoryError:
+        sys.stderr.write("egrctl: error: out of memory: record fewer samples (e.g. --log-every 10) or a shorter run\n")
+        return 2
     except Exception as e:  # noqa: BLE001 - the CLI promises no traceback
         if args.debug:
             raise

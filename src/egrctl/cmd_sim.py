@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 from typing import Any
 
@@ -11,7 +12,8 @@ import numpy as np
 from .cli import finite_float, seed_int, write_json
 from .errors import EgrctlError
 from .plant import breakaway, current_ramp, derived
-from .valve import Valve, load_valve
+from .sil import NON_POSITION_MODES
+from .valve import Valve, load_valve, warn_breakaway
 
 # Experiments of the paper (DESIGN section 3)
 FIG9_DURATION_S = 10.0
@@ -70,12 +72,23 @@ LOG_CHANNELS = {
 }
 
 
-def write_sil_log(path: Path, arrays: dict[str, np.ndarray], vbat_V: float, every: int = 1) -> Path:
+BIG_LOG_VALUES = 5_000_000  # a log of more values than this shows its progress (~50 MB of CSV)
+
+
+def write_sil_log(
+    path: Path, arrays: dict[str, np.ndarray], vbat_V: float, every: int = 1, name: Path | None = None
+) -> Path:
+    """The SIL arrays as a log; a big one shows its progress on stderr, naming `name` (the final path)."""
+    from .cli import Progress
     from .logs import write_log
 
     log = {name: np.asarray(arrays[key])[::every] for name, key in LOG_CHANNELS.items()}
     log["vbat_V"] = np.full(log["time_s"].size, vbat_V)
-    return write_log(path, log)
+    rows = log["time_s"].size
+    if rows * len(log) < BIG_LOG_VALUES:
+        return write_log(path, log)
+    with Progress(f"writing {name or path} ({rows:,} samples x {len(log)} channels)") as progress:
+        return write_log(path, log, progress)
 
 
 def _load_cal(path: str | None) -> Any:
@@ -131,7 +144,7 @@ def _run_info(args: argparse.Namespace, valve: Valve, setpoint: Any, current: fl
         "valve_file": _valve_file(valve),
         "calibration_file": None if args.calibration is None else str(Path(args.calibration).resolve()),
         "controller": args.controller,
-        "setpoint_pct": None if steps or current is not None else setpoint,
+        "setpoint_pct": None if steps or args.controller in NON_POSITION_MODES else setpoint,
         "steps": [list(s) for s in setpoint] if steps else None,
         "steps_spec": args.steps,
         "current_A": current,
@@ -143,66 +156,99 @@ def _run_info(args: argparse.Namespace, valve: Valve, setpoint: Any, current: fl
     }
 
 
-def cmd_simulate(args: argparse.Namespace) -> int:
-    from .outputs import OutputFiles
-    from .plots import plot_response
-    from .sil import simulate
-
-    valve = load_valve(args.valve)
-    if args.log_every < 1:
-        raise EgrctlError(f"--log-every must be >= 1, got {args.log_every}")
-    _check_outputs(args)
+def _setpoint_and_current(args: argparse.Namespace, valve: Valve) -> tuple[Any, float | None]:
+    """The setpoint spec (the start position for current/off: they hold no setpoint) and the current reference."""
     if args.steps and args.setpoint is not None:
         raise EgrctlError("give either --setpoint or --steps, not both")
-    if args.calibration is not None and args.controller in ("off", "current"):
-        raise EgrctlError(f"--calibration has no use with --controller {args.controller} (no position control)")
-    current = None
+    if args.controller in NON_POSITION_MODES:
+        if args.calibration is not None:
+            raise EgrctlError(f"--calibration has no use with --controller {args.controller} (no position control)")
+        if args.steps or args.setpoint is not None:
+            what = "takes --current, not" if args.controller == "current" else "has no position control: no"
+            raise EgrctlError(f"--controller {args.controller} {what} --setpoint/--steps")
     if args.controller == "current":
         if args.current is None:
             raise EgrctlError("--controller current needs --current AMPS (the current reference)")
-        if args.steps or args.setpoint is not None:
-            raise EgrctlError("--controller current takes --current, not --setpoint/--steps")
         i_max = valve.params["i_max_A"]
         if abs(args.current) > i_max:
             raise EgrctlError(
                 f"--current {args.current:g} A is outside the valid range -{i_max:g}..{i_max:g} A "
                 f"(i_max_A of valve {valve.name})"
             )
-        setpoint: Any = args.from_pct
-        current = args.current
-    elif args.current is not None:
+        return args.from_pct, args.current
+    if args.current is not None:
         raise EgrctlError("--current is only for --controller current")
-    elif args.steps:
-        setpoint = parse_steps(args.steps)
-    elif args.setpoint is not None:
-        setpoint = args.setpoint
-    else:
+    if args.controller in NON_POSITION_MODES:
+        return args.from_pct, None
+    if args.steps:
+        return parse_steps(args.steps), None
+    if args.setpoint is None:
         raise EgrctlError("--setpoint PCT (or --steps) is required")
+    return args.setpoint, None
+
+
+# Runs longer than this record (and log) every 10th period by default: 2 kHz, the rate of
+# the firmware's position loop. Their metrics are on that record (times to 0.5 ms).
+LONG_RUN_S = 60.0
+LONG_RUN_RECORD_EVERY = 10
+
+
+def record_and_log_every(duration_s: float, log_every: int | None) -> tuple[int, int]:
+    """(record every N-th period in the C loop, log every M-th recorded sample).
+
+    Short runs record every period (the metrics at full rate); long ones record at most
+    every 10th (2 kHz: --log-every is a multiple of it, or shares a divisor with it)."""
+    if duration_s <= LONG_RUN_S:
+        every = log_every or 1
+        return 1, every
+    every = log_every or LONG_RUN_RECORD_EVERY
+    rec = math.gcd(every, LONG_RUN_RECORD_EVERY)
+    return rec, every // rec
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from .cli import Progress
+    from .outputs import OutputFiles
+    from .plots import plot_response
+    from .sil import simulate
+
+    valve = load_valve(args.valve)
+    if args.log_every is not None and args.log_every < 1:
+        raise EgrctlError(f"--log-every must be >= 1, got {args.log_every}")
+    _check_outputs(args)
+    setpoint, current = _setpoint_and_current(args, valve)
+    warn_breakaway(valve)
+    record_every, log_stride = record_and_log_every(args.duration, args.log_every)
     with OutputFiles() as files:
         json_tmp = files.path(args.json) if args.json else None
         plot_tmp = files.path(args.plot) if args.plot else None
         log_tmp = files.path(args.log) if args.log else None
-        res = simulate(
-            valve,
-            args.controller,
-            setpoint,
-            args.duration,
-            from_pct=args.from_pct,
-            options=parse_options(args.set),
-            calibration=_load_cal(args.calibration),
-            current_ref_A=current,
-            seed=args.seed,
-            substeps=args.substeps,
-        )
+        rate = f"{20 / record_every:g} kHz record"
+        with Progress(f"simulating {args.duration:g} s ({rate})") as progress:
+            res = simulate(
+                valve,
+                args.controller,
+                setpoint,
+                args.duration,
+                from_pct=args.from_pct,
+                options=parse_options(args.set),
+                calibration=_load_cal(args.calibration),
+                current_ref_A=current,
+                seed=args.seed,
+                substeps=args.substeps,
+                record_every=record_every,
+                progress=progress if args.duration > LONG_RUN_S else None,
+            )
         m = res["metrics"]
         if json_tmp:
             run = _run_info(args, valve, setpoint, current)
             write_json(json_tmp, dict(m, valve=valve.name, run=run, segments=res["segments"] or None))
         if plot_tmp:
             what = args.controller if current is None else f"current {current:g} A"
-            plot_response(res["arrays"], plot_tmp, f"{valve.name}: {what}", m if m["mode"] == "position" else None)
+            last = res["segments"][-1] if res["segments"] else None  # the last step (none without a setpoint)
+            plot_response(res["arrays"], plot_tmp, f"{valve.name}: {what}", last)
         if log_tmp:
-            write_sil_log(log_tmp, res["arrays"], valve.params["vbat_V"], every=args.log_every)
+            write_sil_log(log_tmp, res["arrays"], valve.params["vbat_V"], every=log_stride, name=Path(args.log))
     if m["mode"] != "position":
         a = res["arrays"]
         what = args.controller if current is None else f"current {current:g} A"
@@ -464,7 +510,13 @@ def register(sub: Any) -> None:
     s.add_argument("--json", default=None, help="write metrics JSON here")
     s.add_argument("--plot", default=None, help="write a plot here (.png, .pdf or .svg)")
     s.add_argument("--log", default=None, help="write a log here (.csv or .mf4)")
-    s.add_argument("--log-every", type=int, default=1, help="log every N-th 50 us sample (1)")
+    s.add_argument(
+        "--log-every",
+        type=int,
+        default=None,
+        help=f"log every N-th 50 us sample (1; {LONG_RUN_RECORD_EVERY} for runs over {LONG_RUN_S:g} s, which "
+        f"record at most every {LONG_RUN_RECORD_EVERY}th: a multiple of {LONG_RUN_RECORD_EVERY} records less)",
+    )
     s.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("paper", help="reproduce the paper's Figs. 4, 9 and 10 with a report")
