@@ -37,32 +37,23 @@ def test_unwritable_output_fails_before_the_run_and_leaves_nothing(tmp_path):
 
 
 @pytest.mark.parametrize(
-    "spec,words",
+    "top,spec,words",
     [
-        ("Tc_Nm = { min = 1.0, max = 3.0 }", "above the lowest Ts_Nm"),
-        ("J_kgm2 = { min = -1e-4, max = 3e-4 }", "leaves the valid range"),
-        ("Ts_Nm = { rel = 1.5 }", "rel must be in [0, 1)"),
-        ("nonsense = { rel = 0.1 }", "not a valve parameter"),
+        ("", "Tc_Nm = { min = 1.0, max = 3.0 }", "above the lowest Ts_Nm"),
+        ("", "J_kgm2 = { min = -1e-4, max = 3e-4 }", "leaves the valid range"),
+        ("", "Ts_Nm = { rel = 1.5 }", "rel must be in [0, 1)"),
+        ("", "nonsense = { rel = 0.1 }", "not a valve parameter"),
+        (
+            'distribution = "gauss"',
+            "J_kgm2 = { rel = 0.1 }",
+            "distribution must be one of uniform, normal, got 'gauss'",
+        ),
+        ('distrib = "normal"', "J_kgm2 = { rel = 0.1 }", "unknown top-level key 'distrib'"),
     ],
 )
-def test_bad_tolerance_files(tmp_path, spec, words):
+def test_bad_tolerance_files(tmp_path, top, spec, words):
     tol = tmp_path / "tol.toml"
-    tol.write_text(f"[tolerances]\n{spec}\n")
-    r = run("sweep", "--tolerances", str(tol), "--n", "2", "--out", str(tmp_path / "o"))
-    one_line_error(r, words)
-    assert not (tmp_path / "o").exists()
-
-
-@pytest.mark.parametrize(
-    "top,words",
-    [
-        ('distribution = "gauss"', "distribution must be one of uniform, normal, got 'gauss'"),
-        ('distrib = "normal"', "unknown top-level key 'distrib'"),
-    ],
-)
-def test_bad_tolerance_file_distribution(tmp_path, top, words):
-    tol = tmp_path / "tol.toml"
-    tol.write_text(f"{top}\n[tolerances]\nJ_kgm2 = {{ rel = 0.1 }}\n")
+    tol.write_text(f"{top}\n[tolerances]\n{spec}\n")
     r = run("sweep", "--tolerances", str(tol), "--n", "2", "--out", str(tmp_path / "o"))
     one_line_error(r, words)
     assert not (tmp_path / "o").exists()
