@@ -16,6 +16,7 @@ int egrfw_current_loop_init(egrfw_current_loop_t *cl, const egrfw_current_loop_c
         return EGRFW_ERR_PARAM;
     }
     cl->cfg = *cfg;
+    cl->i_over2_A2 = (cfg->i_max_A + cfg->over_A) * (cfg->i_max_A + cfg->over_A);
     egrfw_current_loop_reset(cl);
     return EGRFW_OK;
 }
@@ -33,7 +34,7 @@ float egrfw_current_loop_step(egrfw_current_loop_t *cl, float i_ref_A, float i_m
     const float vb = egrfw_maxf(vbat_V, cl->cfg.vbat_min_V);  /* NaN vbat -> vbat_min */
     const float i_ref = egrfw_clampf(i_ref_A, -cl->cfg.i_max_A, cl->cfg.i_max_A);
     float v;
-    if (egrfw_absf(i_meas_A) > cl->cfg.i_max_A + cl->cfg.over_A) {
+    if (i_meas_A * i_meas_A > cl->i_over2_A2) {
         cl->pi.integ *= 0.25f;
     }
     v = egrfw_pi_step_ex(&cl->pi, i_ref - i_meas_A, cl->cfg.ki_V_per_As, -vb, vb);

@@ -30,6 +30,7 @@ typedef struct {
     float i_ref_A;       /* limited current reference of the last step */
     float v_cmd_V;       /* commanded bridge voltage of the last step */
     float duty;          /* last duty in [-1, 1] */
+    float i_over2_A2;    /* (i_max_A + over_A)^2: compared with i_meas^2 (no fabs select on the i -> duty path) */
 } egrfw_current_loop_t;
 
 int egrfw_current_loop_init(egrfw_current_loop_t *cl, const egrfw_current_loop_cfg_t *cfg);
