@@ -32,14 +32,15 @@ def plot_ramp(ramp: dict[str, np.ndarray], res: dict[str, float], path: Path, ti
     ax[0].plot(t, ramp["current_A"], color="darkgreen", lw=1.2, label="true")
     ax[0].axhline(res["breakaway_current_A"], color="k", ls=":", lw=0.8)
     ax[0].plot([res["breakaway_time_s"]], [res["breakaway_current_A"]], "ko", ms=4)
+    closing = res["breakaway_current_A"] < 0
     ax[0].text(
         0.98,
-        0.05,
+        0.95 if closing else 0.05,  # away from the trace: a closing ramp runs down
         f"breakaway peak {res['breakaway_current_A']:.2f} A at {res['breakaway_time_s']:.3f} s\n"
-        f"static friction (peak - spring) {res['static_friction_A']:.2f} A-eq",
+        f"static friction ({'spring - peak' if closing else 'peak - spring'}) {res['static_friction_A']:.2f} A-eq",
         transform=ax[0].transAxes,
         ha="right",
-        va="bottom",
+        va="top" if closing else "bottom",
         fontsize=9,
         bbox={"boxstyle": "round", "fc": "white", "ec": "0.7"},
     )
