@@ -141,7 +141,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         )
         lines = strongest(res["summary_by_quarter"], c)
         if lines:
-            print(f"{'':>13}  pass rate by quarter of the drawn value, where it differs (chi-square, Holm-adjusted p < 0.05):")
+            print(
+                f"{'':>13}  pass rate by quarter of the drawn value, where it differs (chi-square, Holm-adjusted p < 0.05):"
+            )
             for line in lines:
                 print(f"{'':>13}    {line}")
     if args.calibration_mode == "b":
