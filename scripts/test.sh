@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The whole test suite: firmware unit tests (ctest), Cortex-M4F cross-build and
+# The whole test suite: firmware unit tests (ctest, then each under valgrind), Cortex-M4F cross-build and
 # size/double/malloc check, cppcheck, ruff, then pytest (plant physics, SIL,
 # paper claims, CLI errors). Exits non-zero on any failure, or if no test ran.
 set -euo pipefail
@@ -10,6 +10,13 @@ echo "== firmware unit tests (host, cmocka)"
 cmake -S firmware -B build/fw -DEGRFW_BUILD_TESTS=ON -DCMAKE_BUILD_TYPE=Debug >/dev/null
 cmake --build build/fw -j2 >/dev/null
 ctest --test-dir build/fw --output-on-failure --no-tests=error
+echo "== firmware unit tests under valgrind (uninitialised reads, out-of-bounds)"
+tests=(build/fw/egrfw_test_*)
+[ -x "${tests[0]}" ] || { echo "no firmware test binaries"; exit 1; }
+for t in "${tests[@]}"; do
+  valgrind -q --error-exitcode=9 --track-origins=yes "$t" >/dev/null || { echo "valgrind: $t"; exit 1; }
+done
+echo "${#tests[@]} test binaries clean"
 
 echo "== firmware cross-build for Cortex-M4F"
 bash firmware/target/check_target.sh

@@ -72,6 +72,28 @@ def test_memory_grows_with_the_record():
     assert run_bytes(n, 10) < memory_limit_bytes() or memory_limit_bytes() < 2**31
 
 
+def test_a_run_that_no_record_rate_fits_names_the_longest_that_does(monkeypatch):
+    # the inputs alone (setpoint, step times) over the limit: no record interval helps
+    import egrctl.sil as sil
+
+    monkeypatch.setattr(sil, "memory_limit_bytes", lambda: 100 * 2**20)
+    with pytest.raises(EgrctlError, match=r"3600 s run recorded every 10th period .* simulate at most \d+ s per run"):
+        simulate(default_valve(), "proposed", 50.0, 3600.0, record_every=10)
+    with pytest.raises(EgrctlError, match=r"record every 10th period \(--log-every 10\)"):
+        simulate(default_valve(), "proposed", 50.0, 60.0)
+
+
+def test_memory_limit_follows_a_container_limit(monkeypatch, tmp_path):
+    import egrctl.sil as sil
+
+    cg = tmp_path / "memory.max"
+    cg.write_text("1073741824\n")  # 1 GiB container
+    monkeypatch.setattr(sil, "CGROUP_LIMIT_FILES", (str(cg),))
+    assert sil.memory_limit_bytes() == 2**29
+    cg.write_text("max\n")  # no limit
+    assert sil.memory_limit_bytes() <= sil.MEMORY_LIMIT_BYTES
+
+
 def test_a_run_too_big_to_record_is_refused_up_front(tmp_path):
     r = run(
         "simulate", "--setpoint", "50", "--duration", "3600", "--log-every", "1", "--json", str(tmp_path / "m.json")

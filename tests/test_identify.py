@@ -104,7 +104,7 @@ def test_bench_aborts_when_the_valve_does_not_move() -> None:
 
 
 def test_bench_abort_names_i_max_only_when_it_is_the_cause() -> None:
-    # i_max 12 A: it opens a little (3.5 %), then the rising spring plus Ts need more than 12 A
+    # i_max 12 A: it opens a little (4.8 %), then the rising spring plus Ts need more than 12 A
     with pytest.raises(EgrctlError, match=r"needs 12\.\d\d A \(spring \+ static friction\), more than i_max_A = 12 A"):
         run_bench(_valve("default").with_params(i_max_A=12.0))
     # a position sensor that reads nothing: the valve moves, the firmware sees no motion; i_max is not the cause

@@ -71,8 +71,8 @@ def test_shipped_tolerances_cover_the_issue_ranges():
         "L_H",
     ):
         assert k in tol
-    a = draw_variants(nom, tol, 5, 3)
-    assert a == draw_variants(nom, tol, 5, 3)
+    a = draw_variants(nom, tol, 5, 3, "uniform")
+    assert a == draw_variants(nom, tol, 5, 3, "uniform")
     assert all(p["Tc_Nm"] <= p["Ts_Nm"] for p in a)
 
 
@@ -87,7 +87,7 @@ def test_the_tolerance_file_says_how_its_ranges_are_drawn(tmp_path):
 def test_normal_draws_stay_in_range_and_gather_in_the_middle():
     nom = default_valve()
     tol = load_tolerances(TOL, nom)
-    u = draw_variants(nom, tol, 20000, 5)
+    u = draw_variants(nom, tol, 20000, 5, "uniform")
     g = draw_variants(nom, tol, 20000, 5, "normal")
     # +-3 sigma range truncated at 3 sigma: std = 0.98658 sigma, sigma = half / 3 (scipy.stats.truncnorm);
     # uniform: half / sqrt(3). 20000 draws: the std is known to ~0.5 %
@@ -303,20 +303,20 @@ def test_summary_pass_rates_over_the_break_away_subsets():
 def test_sweep_is_deterministic_and_pool_matches_serial():
     nom = default_valve()
     tol = load_tolerances(TOL, nom)
-    a = run_sweep(nom, tol, ("precision",), 3, 11, jobs=1, progress=False)
-    b = run_sweep(nom, tol, ("precision",), 3, 11, jobs=2, progress=False)
+    a = run_sweep(nom, tol, ("precision",), 3, 11, jobs=1, progress=False, distribution="uniform")
+    b = run_sweep(nom, tol, ("precision",), 3, 11, jobs=2, progress=False, distribution="uniform")
     assert a["summary"] == b["summary"]
 
 
 def test_mode_b_identifies_each_variant():
     nom = default_valve()
     tol = load_tolerances(TOL, nom)
-    b = run_sweep(nom, tol, ("precision",), 4, 7, mode="b", jobs=2, progress=False)
+    b = run_sweep(nom, tol, ("precision",), 4, 7, mode="b", jobs=2, progress=False, distribution="uniform")
     assert b["calibration_mode"] == "b"
     assert b["summary"]["precision"]["n"] == 4
     assert b["summary"]["precision"]["hunting_rate"] <= 0.5
     with pytest.raises(EgrctlError, match="mode must be a or b"):
-        run_sweep(nom, tol, ("precision",), 1, 0, mode="c", progress=False)
+        run_sweep(nom, tol, ("precision",), 1, 0, mode="c", progress=False, distribution="uniform")
 
 
 def test_sweep_on_a_local_dask_cluster():
@@ -324,8 +324,17 @@ def test_sweep_on_a_local_dask_cluster():
     nom = default_valve()
     tol = load_tolerances(TOL, nom)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cl:
-        d = run_sweep(nom, tol, ("proposed", "precision"), 4, 2, scheduler=cl.scheduler_address, progress=False)
-    p = run_sweep(nom, tol, ("proposed", "precision"), 4, 2, jobs=1, progress=False)
+        d = run_sweep(
+            nom,
+            tol,
+            ("proposed", "precision"),
+            4,
+            2,
+            scheduler=cl.scheduler_address,
+            progress=False,
+            distribution="uniform",
+        )
+    p = run_sweep(nom, tol, ("proposed", "precision"), 4, 2, jobs=1, progress=False, distribution="uniform")
     assert d["summary"] == p["summary"]
 
 

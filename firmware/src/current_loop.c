@@ -34,7 +34,9 @@ float egrfw_current_loop_step(egrfw_current_loop_t *cl, float i_ref_A, float i_m
     const float vb = egrfw_maxf(vbat_V, cl->cfg.vbat_min_V);  /* NaN vbat -> vbat_min */
     const float i_ref = egrfw_clampf(i_ref_A, -cl->cfg.i_max_A, cl->cfg.i_max_A);
     float v;
-    if (i_meas_A * i_meas_A > cl->i_over2_A2) {
+    /* only an integrator that drives the current further out (a stall); while braking at
+     * speed it holds the back-EMF against the current, and cutting it would raise |i| */
+    if (i_meas_A * i_meas_A > cl->i_over2_A2 && cl->pi.integ * i_meas_A > 0.0f) {
         cl->pi.integ *= 0.25f;
     }
     v = egrfw_pi_step_ex(&cl->pi, i_ref - i_meas_A, cl->cfg.ki_V_per_As, -vb, vb);

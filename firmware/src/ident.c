@@ -18,6 +18,7 @@ void egrfw_ident_cfg_default(egrfw_ident_cfg_t *cfg)
     cfg->current_loop.ts_s = 50.0e-6f;
     cfg->current_loop.i_max_A = 20.0f;
     cfg->current_loop.vbat_min_V = 6.0f;
+    cfg->current_loop.over_A = 2.0f;
     cfg->ramp_loop = cfg->current_loop;
     cfg->ramp_loop.kp_V_per_A = 1.0e-4f * wr;
     cfg->ramp_loop.ki_V_per_As = 0.10f * wr;

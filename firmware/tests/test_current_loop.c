@@ -32,6 +32,11 @@ static void test_cl_over_current_unwinds(void **state)
     a.pi.integ = -10.0f;  /* and in reverse */
     (void)egrfw_current_loop_step(&a, -20.0f, -22.5f, 12.0f);
     assert_true(a.pi.integ > -3.0f);
+    /* braking at speed: the integrator holds the back-EMF against the current; cutting
+     * it would drive the current further out, so it is left to the PI */
+    a.pi.integ = 9.0f;
+    (void)egrfw_current_loop_step(&a, -20.0f, -22.5f, 12.0f);
+    assert_true(a.pi.integ > 8.9f);
     c.over_A = -1.0f;
     assert_int_equal(egrfw_current_loop_init(&a, &c), EGRFW_ERR_PARAM);
 }

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
 import math
 import os
 import time
@@ -175,12 +174,24 @@ INPUT_BYTES = 16
 MEMORY_LIMIT_BYTES = 4 * 2**30  # at most; half the machine's memory if that is less
 
 
+CGROUP_LIMIT_FILES = ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes")
+
+
 def memory_limit_bytes() -> int:
+    """MEMORY_LIMIT_BYTES, or half of the machine's (or the container's) memory if less."""
+    avail = []
     try:
-        phys = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+        avail.append(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
     except (ValueError, OSError, AttributeError):
-        return MEMORY_LIMIT_BYTES
-    return min(MEMORY_LIMIT_BYTES, phys // 2)
+        pass
+    for f in CGROUP_LIMIT_FILES:
+        try:
+            text = open(f).read().strip()  # noqa: SIM115 (a one-line read)
+        except OSError:
+            continue
+        if text.isdigit():
+            avail.append(int(text))
+    return min([MEMORY_LIMIT_BYTES, *(a // 2 for a in avail)])
 
 
 def run_bytes(n: int, record_every: int, n_inputs: int = 0) -> int:
@@ -192,11 +203,14 @@ def _check_memory(n: int, record_every: int, n_inputs: int) -> None:
     need, limit = run_bytes(n, record_every, n_inputs), memory_limit_bytes()
     if need <= limit:
         return
-    fit = next(k for k in itertools.count(10, 10) if run_bytes(n, k, n_inputs) <= limit)
+    if record_every < 10 and run_bytes(n, 10, n_inputs) <= limit:
+        fix = "record every 10th period (--log-every 10)"
+    else:
+        per_period = RECORD_BYTES / record_every + INPUT_BYTES + 8 * n_inputs
+        fix = f"simulate at most {int(limit / per_period * PERIOD_S)} s per run at this recording"
     raise EgrctlError(
         f"a {n * PERIOD_S:g} s run recorded every {'' if record_every == 1 else f'{record_every}th '}period needs "
-        f"about {need / 1e9:.1f} GB, "
-        f"over the {limit / 1e9:.1f} GB limit: record every {fit}th period or fewer (--log-every {fit})"
+        f"about {need / 1e9:.1f} GB, over the {limit / 1e9:.1f} GB limit: {fix}"
     )
 
 

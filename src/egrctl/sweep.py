@@ -72,7 +72,8 @@ DISTRIBUTIONS = ("uniform", "normal")
 
 
 def load_tolerances(path: str | Path, nominal: Valve) -> dict[str, tuple[float, float]]:
-    """Parse and check a tolerance spec; returns {param: (low, high)}."""
+    """The ranges of a tolerance spec, {param: (low, high)}; how the file says to draw them is
+    load_tolerance_spec's second value (run_sweep and draw_variants take it explicitly)."""
     return load_tolerance_spec(path, nominal)[0]
 
 
@@ -151,7 +152,7 @@ def _draw(rng: np.random.Generator, lo: float, hi: float, distribution: str) -> 
 
 
 def draw_variants(
-    nominal: Valve, tol: dict[str, tuple[float, float]], n: int, seed: int, distribution: str = "uniform"
+    nominal: Valve, tol: dict[str, tuple[float, float]], n: int, seed: int, distribution: str
 ) -> list[dict[str, float]]:
     """n variants; every toleranced parameter drawn independently over its range, uniformly (every
     value in the range equally likely: the demanding default) or normally (see _draw)."""
@@ -396,7 +397,7 @@ def run_sweep(
     scheduler: str | None = None,
     progress: bool = True,
     options: dict[str, float] | None = None,
-    distribution: str = "uniform",
+    distribution: str,
 ) -> dict[str, Any]:
     for c in controllers:
         if c not in POSITION_CONTROLLERS or c not in CONTROLLERS:

@@ -5,8 +5,9 @@
  * vbat_min_V) so the loop gain does not depend on the supply (9..16 V).
  * Pole-zero-cancelling tuning: kp = L*wc, ki = R*wc (computed off-target).
  * Over-current: when |i_meas| exceeds i_max + over_A (the motor stalled at an end
- * stop: its back-EMF, held in the integrator, is gone) the integrator is cut to a
- * quarter per tick, so the current does not overshoot the limit by ~9 A for ~1 ms.
+ * stop: its back-EMF, held in the integrator, is gone) and the integrator drives it
+ * that way, the integrator is cut to a quarter per tick, so the current does not
+ * overshoot the limit by ~9 A for ~1 ms.
  */
 #ifndef EGRFW_CURRENT_LOOP_H
 #define EGRFW_CURRENT_LOOP_H
