@@ -33,11 +33,23 @@ def _min_hold_text(min_samples: int) -> str:
     return f"{min_samples * PERIOD_S:g} s ({min_samples} control periods of {PERIOD_S * 1e6:g} us)"
 
 
-def _steps_array(steps: list[tuple[float, float]], n: int, start_pct: float, min_samples: int) -> np.ndarray:
+def _period_at(t_s: float) -> int:
+    """The first period k whose start k * PERIOD_S is at or after t_s - 1e-12 s."""
+    x = t_s - 1e-12
+    k = max(0, math.ceil(x / PERIOD_S))
+    while k > 0 and (k - 1) * PERIOD_S >= x:
+        k -= 1
+    while k * PERIOD_S < x:
+        k += 1
+    return k
+
+
+def _steps_changes(
+    steps: list[tuple[float, float]], n: int, start_pct: float, min_samples: int
+) -> tuple[list[int], list[float]]:
     """The setpoint of (time s, %) steps: start_pct until the first step, each step until the next."""
-    t = np.arange(n) * PERIOD_S
     end_s = n * PERIOD_S
-    arr = np.full(n, float(start_pct))
+    at, val = [0], [float(start_pct)]
     prev_i, prev_t, before = 0, -math.inf, "the start position"
     for k, (t_s, pct) in enumerate(steps, 1):
         name = f"setpoint step {k} ({t_s:g}:{pct:g})"
@@ -47,20 +59,24 @@ def _steps_array(steps: list[tuple[float, float]], n: int, start_pct: float, min
             raise EgrctlError(f"{name}: step times must be strictly increasing, step {k - 1} is at {prev_t:g} s")
         if t_s >= end_s:
             raise EgrctlError(f"{name} is at or after the end of the run ({end_s:g} s)")
-        i = int(np.searchsorted(t, t_s - 1e-12))
+        i = _period_at(t_s)
         if (k > 1 or i > 0) and i - prev_i < min_samples:
             raise EgrctlError(
                 f"{name} leaves {before} only {(i - prev_i) * PERIOD_S:g} s; "
                 f"each setpoint must hold at least {_min_hold_text(min_samples)}"
             )
-        arr[i:] = pct
+        if i == at[-1]:
+            val[-1] = pct
+        else:
+            at.append(i)
+            val.append(pct)
         prev_i, prev_t, before = i, t_s, f"step {k}"
     if n - prev_i < min_samples:
         raise EgrctlError(
             f"setpoint step {len(steps)} ({prev_t:g}:{steps[-1][1]:g}) is only {(n - prev_i) * PERIOD_S:g} s "
             f"before the end of the run ({end_s:g} s); each setpoint must hold at least {_min_hold_text(min_samples)}"
         )
-    return arr
+    return at, val
 
 
 def _check_holds(arr: np.ndarray, min_samples: int) -> None:
@@ -75,35 +91,44 @@ def _check_holds(arr: np.ndarray, min_samples: int) -> None:
         )
 
 
-def setpoint_array(setpoint: Any, n: int, start_pct: float = 0.0, min_samples: int = 2) -> np.ndarray:
-    """A constant, a list of (time s, %) steps, or an array with one value per period.
+def setpoint_changes(
+    setpoint: Any, n: int, start_pct: float = 0.0, min_samples: int = 2
+) -> tuple[np.ndarray, np.ndarray]:
+    """The setpoint as its changes (period indices as uint32, from 0; the value from each on)
+    from a constant, a list of (time s, %) steps, or an array with one value per period.
 
     Before the first step the setpoint is start_pct (the valve holds where it starts).
     Every setpoint must hold for at least min_samples periods, so that it can be judged.
     """
     if isinstance(setpoint, (int, float)) and not isinstance(setpoint, bool):
-        arr = np.full(n, float(setpoint))
+        at, val = np.zeros(1, dtype=np.int64), np.array([float(setpoint)])
     elif isinstance(setpoint, np.ndarray) and setpoint.ndim == 1 and setpoint.size == n:
-        arr = np.ascontiguousarray(setpoint, dtype=float)
-        if np.all(np.isfinite(arr)):
-            _check_holds(arr, min_samples)
+        arr = np.asarray(setpoint, dtype=float)
+        if not np.all(np.isfinite(arr)):
+            raise EgrctlError("setpoint contains NaN or infinite values")
+        _check_holds(arr, min_samples)
+        at = np.concatenate(([0], np.flatnonzero(arr[1:] != arr[:-1]) + 1))
+        val = arr[at]
     elif isinstance(setpoint, (list, tuple)) or (isinstance(setpoint, np.ndarray) and setpoint.ndim == 2):
         steps = [tuple(s) for s in setpoint]
         if not steps or any(len(s) != 2 for s in steps):
             raise EgrctlError("setpoint steps must be a list of (time_s, pct) pairs")
-        arr = _steps_array([(float(a), float(b)) for a, b in steps], n, start_pct, min_samples)
+        at_l, val_l = _steps_changes([(float(a), float(b)) for a, b in steps], n, start_pct, min_samples)
+        at, val = np.array(at_l, dtype=np.int64), np.array(val_l)
     elif isinstance(setpoint, np.ndarray):
         raise EgrctlError(f"setpoint array has {setpoint.size} samples, expected {n} (one per 50 us period)")
     else:
         raise EgrctlError(
             f"setpoint must be a number, a list of (time, %) steps or an array, got {type(setpoint).__name__}"
         )
-    if not np.all(np.isfinite(arr)):
+    if not np.all(np.isfinite(val)):
         raise EgrctlError("setpoint contains NaN or infinite values")
-    bad = arr[(arr < 0) | (arr > 100)]
+    bad = val[(val < 0) | (val > 100)]
     if bad.size:
         raise EgrctlError(f"setpoint must be within 0..100 %, got {bad[0]:g} %")
-    return arr
+    keep = np.concatenate(([True], val[1:] != val[:-1]))  # a step to the value it holds is no change
+    # period indices fit uint32: runs are at most 3600 s
+    return np.ascontiguousarray(at[keep], dtype=np.uint32), np.ascontiguousarray(val[keep])
 
 
 CHUNK_PERIODS = 200_000  # 10 simulated s per C call: the unit of progress of a long run
@@ -167,10 +192,9 @@ def _run_chunk(
         raise EgrctlError("the SIL run rejected its inputs")  # a bug in egrctl, not in the user's input
 
 
-# bytes per recorded period (plant and firmware channels, the setpoint) and per simulated
-# period (the setpoint and the step times while they are built; a current or load input)
+# bytes per recorded period (plant and firmware channels, the setpoint); a per-period
+# input (a setpoint array, a current or load input) adds 8 per simulated period
 RECORD_BYTES = 8 * len(RECORD_FLOAT) + 1 + 8 * len(FW_FLOAT) + 4 + 1 + 1 + 8
-INPUT_BYTES = 16
 MEMORY_LIMIT_BYTES = 4 * 2**30  # at most; half the machine's memory if that is less
 
 
@@ -196,7 +220,7 @@ def memory_limit_bytes() -> int:
 
 def run_bytes(n: int, record_every: int, n_inputs: int = 0) -> int:
     """The memory a run of n periods needs, recording every record_every-th (n_inputs: per-period inputs)."""
-    return -(-n // record_every) * RECORD_BYTES + n * (INPUT_BYTES + 8 * n_inputs)
+    return -(-n // record_every) * RECORD_BYTES + 8 * n * n_inputs
 
 
 def _check_memory(n: int, record_every: int, n_inputs: int) -> None:
@@ -206,7 +230,7 @@ def _check_memory(n: int, record_every: int, n_inputs: int) -> None:
     if record_every < 10 and run_bytes(n, 10, n_inputs) <= limit:
         fix = "record every 10th period (--log-every 10)"
     else:
-        per_period = RECORD_BYTES / record_every + INPUT_BYTES + 8 * n_inputs
+        per_period = RECORD_BYTES / record_every + 8 * n_inputs
         fix = f"simulate at most {int(limit / per_period * PERIOD_S)} s per run at this recording"
     raise EgrctlError(
         f"a {n * PERIOD_S:g} s run recorded every {'' if record_every == 1 else f'{record_every}th '}period needs "
@@ -274,9 +298,10 @@ def simulate(
         raise EgrctlError(f"record_every must be a whole number >= 1, got {record_every!r}")
     if n < 2 * record_every:
         raise EgrctlError(f"a {n * PERIOD_S:g} s run recorded every {record_every} periods keeps fewer than 2 samples")
-    _check_memory(n, int(record_every), (current_ref_A is not None) + (load_Nm is not None))
+    per_period_inputs = (current_ref_A is not None) + (load_Nm is not None) + isinstance(setpoint, np.ndarray)
+    _check_memory(n, int(record_every), per_period_inputs)
     start = _check_position(from_pct)
-    sp = setpoint_array(setpoint, n, start, 2 * int(record_every))
+    sp_at, sp_val = setpoint_changes(setpoint, n, start, 2 * int(record_every))
     cfg = firmware_config(valve, controller, calibration, options)
     _check_current_limits(valve, options)
     ctrl = new_controller(cfg, options)
@@ -303,13 +328,10 @@ def simulate(
         load = np.ascontiguousarray(np.broadcast_to(np.asarray(load_Nm, dtype=float), (n,)))
         if not np.all(np.isfinite(load)):
             raise EgrctlError("load torque contains NaN or infinite values")
-    # the setpoint as its changes (period indices fit uint32: runs are at most 3600 s)
-    assert n <= np.iinfo(np.uint32).max
-    at = np.concatenate(([0], np.flatnonzero(sp[1:] != sp[:-1]) + 1)).astype(np.uint32)
-    sp_val = np.ascontiguousarray(sp[at])
     fault_from = n if adc_fault_at_s is None else int(round(adc_fault_at_s / PERIOD_S))
-    inputs = _Inputs(at, sp_val, cur, load, fault_from, int(adc_fault_value))
-    arrays["setpoint_pct"] = np.ascontiguousarray(sp[::record_every])
+    inputs = _Inputs(sp_at, sp_val, cur, load, fault_from, int(adc_fault_value))
+    recorded = np.arange(0, n, record_every)
+    arrays["setpoint_pct"] = sp_val[np.searchsorted(sp_at, recorded, side="right") - 1]
     if progress is not None:
         progress(0, n)
     wall0 = time.perf_counter()
@@ -342,7 +364,7 @@ def simulate(
     metrics.update(
         controller=controller,
         mode=mode,
-        setpoint_pct=float(sp[-1]) if mode == "position" else None,
+        setpoint_pct=float(sp_val[-1]) if mode == "position" else None,
         current_ref_A=None if cur is None else float(cur[-1]),
         from_pct=start,
         sim_seconds=n * PERIOD_S,
