@@ -186,8 +186,7 @@ void egrfw_ctrl_step(egrfw_ctrl_t *c, const egrfw_inputs_t *in, egrfw_outputs_t 
         const float i_ref = (c->mode == EGRFW_MODE_CURRENT) ? c->i_ref_ext_A : c->i_ref_pos_A;
         float pulse_duty = 0.0f;
         if (c->mode == EGRFW_MODE_PRECISION && c->prec.emf_on) {
-            /* back-EMF feed-forward: the observed change goes into the current PI's integrator */
-            c->cl.pi.integ += egrfw_precision_emf(&c->prec, in->current_A, c->duty * in->vbat_V);
+            egrfw_current_loop_feed(&c->cl, egrfw_precision_emf(&c->prec, in->current_A, c->duty * in->vbat_V));
         }
         if (c->mode == EGRFW_MODE_PRECISION && egrfw_precision_fast(&c->prec, in->vbat_V, &pulse_duty)) {
             c->duty = pulse_duty;  /* calibrated pulse: the current loop is bypassed */
