@@ -17,9 +17,10 @@ from egrctl.cmd_sim import record_and_log_every
 from egrctl.errors import EgrctlError
 from egrctl.identify import run_bench
 from egrctl.logs import read_log, write_log
+from egrctl.plant import breakaway_warning
 from egrctl.plots import metrics_title
 from egrctl.sil import memory_limit_bytes, run_bytes, simulate
-from egrctl.valve import breakaway_warning, default_valve, load_valve
+from egrctl.valve import default_valve, load_valve
 
 
 def one_error(r: subprocess.CompletedProcess, *words: str) -> str:

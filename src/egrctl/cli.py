@@ -113,8 +113,8 @@ class Progress:
 
 
 def cmd_valve_show(args: argparse.Namespace) -> int:
-    from .plant import derived
-    from .valve import load_valve, warn_breakaway
+    from .plant import derived, warn_breakaway
+    from .valve import load_valve
 
     valve = load_valve(args.file)
     warn_breakaway(valve)

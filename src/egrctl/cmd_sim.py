@@ -11,9 +11,9 @@ import numpy as np
 
 from .cli import finite_float, seed_int, write_json
 from .errors import EgrctlError
-from .plant import breakaway, current_ramp, derived
+from .plant import breakaway, current_ramp, derived, warn_breakaway
 from .sil import NON_POSITION_MODES
-from .valve import Valve, load_valve, warn_breakaway
+from .valve import Valve, load_valve
 
 # Experiments of the paper (DESIGN section 3)
 FIG9_DURATION_S = 10.0

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import math
+import sys
 from dataclasses import dataclass
 from typing import Any
 
@@ -286,6 +287,40 @@ def opening_breakaway_Nm(model: Any, pct: float) -> float:
     plus the static capacity there, Ts + the spring's Coulomb part (the plant's own rule)."""
     th = lib.egr_plant_theta_from_pct(model, float(pct))
     return lib.egr_plant_spring_elastic_Nm(model, th) + model.p.Ts_Nm + lib.egr_plant_spring_coulomb_Nm(model, th)
+
+
+def opening_shortfall_Nm(valve: Valve, levels: tuple[float, ...]) -> float:
+    """Largest shortfall of the motor torque at i_max_A against opening_breakaway_Nm over the
+    levels (% from rest), N m: > 0 where the motor cannot open the valve."""
+    p = valve.params
+    m = geometry_model(valve)
+    return max(opening_breakaway_Nm(m, x) for x in levels) - p["i_max_A"] * p["kt_Nm_per_A"]
+
+
+BREAKAWAY_CHECK_PCT = tuple(range(0, 101, 5))
+
+
+def breakaway_warning(valve: Valve) -> str | None:
+    """Where the motor at i_max_A cannot break the valve away opening from rest, or None."""
+    p = valve.params
+    short = {x: opening_shortfall_Nm(valve, (x,)) for x in BREAKAWAY_CHECK_PCT}
+    bad = [x for x, v in short.items() if v > 0]
+    if not bad:
+        return None
+    worst = max(bad, key=lambda x: short[x])
+    need = p["i_max_A"] + short[worst] / p["kt_Nm_per_A"]
+    grid = f"{BREAKAWAY_CHECK_PCT[0]}..{BREAKAWAY_CHECK_PCT[-1]} % in {BREAKAWAY_CHECK_PCT[1]} % steps"
+    return (
+        f"valve {valve.name}: at i_max_A = {p['i_max_A']:g} A the motor cannot open it from rest at {len(bad)} of "
+        f"{len(BREAKAWAY_CHECK_PCT)} positions ({grid}, from {bad[0]} %); it needs up to {need:.1f} A (at {worst} %)"
+    )
+
+
+def warn_breakaway(valve: Valve) -> None:
+    """breakaway_warning as one `egrctl: warning:` line on stderr."""
+    msg = breakaway_warning(valve)
+    if msg:
+        sys.stderr.write(f"egrctl: warning: {msg}\n")
 
 
 def derived(valve: Valve) -> dict[str, Any]:

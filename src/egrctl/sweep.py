@@ -199,11 +199,9 @@ def breakaway_margin_Nm(valve: Valve, levels: tuple[float, ...] = STAIRCASE) -> 
     there can still pass. Over opening_move_starts() it is not can_start_every_move: a move the
     staircase requires cannot start, so the variant cannot pass.
     """
-    from .plant import geometry_model, opening_breakaway_Nm
+    from .plant import opening_shortfall_Nm
 
-    p = valve.params
-    m = geometry_model(valve)
-    return max(opening_breakaway_Nm(m, x) for x in levels) - p["i_max_A"] * p["kt_Nm_per_A"]
+    return opening_shortfall_Nm(valve, levels)
 
 
 def identify_variant(variant: Valve, seed: int) -> Calibration:

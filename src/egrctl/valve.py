@@ -8,7 +8,6 @@ is used by the controllers (`i_max_A`).
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -183,34 +182,6 @@ def load_valve(path: str | Path) -> Valve:
     if Path(path).suffix.lower() != ".toml":
         raise EgrctlError(f"{path}: a valve file is TOML and ends in .toml")
     return parse_valve(read_toml(path, "valve file"), str(path))
-
-
-BREAKAWAY_CHECK_PCT = tuple(range(0, 101, 5))
-
-
-def breakaway_warning(valve: Valve) -> str | None:
-    """Where the motor at i_max_A cannot break the valve away opening from rest, or None."""
-    from .sweep import breakaway_margin_Nm
-
-    p = valve.params
-    short = {x: breakaway_margin_Nm(valve, (x,)) for x in BREAKAWAY_CHECK_PCT}
-    bad = [x for x, m in short.items() if m > 0]
-    if not bad:
-        return None
-    worst = max(bad, key=lambda x: short[x])
-    need = p["i_max_A"] + short[worst] / p["kt_Nm_per_A"]
-    grid = f"{BREAKAWAY_CHECK_PCT[0]}..{BREAKAWAY_CHECK_PCT[-1]} % in {BREAKAWAY_CHECK_PCT[1]} % steps"
-    return (
-        f"valve {valve.name}: at i_max_A = {p['i_max_A']:g} A the motor cannot open it from rest at {len(bad)} of "
-        f"{len(BREAKAWAY_CHECK_PCT)} positions ({grid}, from {bad[0]} %); it needs up to {need:.1f} A (at {worst} %)"
-    )
-
-
-def warn_breakaway(valve: Valve) -> None:
-    """breakaway_warning as one `egrctl: warning:` line on stderr."""
-    msg = breakaway_warning(valve)
-    if msg:
-        sys.stderr.write(f"egrctl: warning: {msg}\n")
 
 
 def default_valve_path() -> Path:
