@@ -53,3 +53,8 @@ float egrfw_current_loop_step(egrfw_current_loop_t *cl, float i_ref_A, float i_m
     cl->duty = duty;
     return duty;
 }
+
+void egrfw_current_loop_feed(egrfw_current_loop_t *cl, float dv_V)
+{
+    cl->pi.integ += dv_V;
+}

@@ -38,10 +38,7 @@ int egrfw_current_loop_init(egrfw_current_loop_t *cl, const egrfw_current_loop_c
 void egrfw_current_loop_reset(egrfw_current_loop_t *cl);
 /* Adds dv_V to the PI's integrator: a voltage feed-forward that stays in the loop
  * (the precision controller's observed back-EMF change, every tick it runs). */
-static inline void egrfw_current_loop_feed(egrfw_current_loop_t *cl, float dv_V)
-{
-    cl->pi.integ += dv_V;
-}
+void egrfw_current_loop_feed(egrfw_current_loop_t *cl, float dv_V);
 /* Returns the duty in [-1, 1]. */
 float egrfw_current_loop_step(egrfw_current_loop_t *cl, float i_ref_A, float i_meas_A, float vbat_V);
 
