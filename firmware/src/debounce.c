@@ -1,18 +1,20 @@
 #include "egrfw/debounce.h"
+#include "egrfw_check.h"
+
+#define DEB_OFF(f) ((uint16_t)offsetof(egrfw_debounce_cfg_t, f))
+
+static const egrfw_range_t deb_ranges[] = {
+    {DEB_OFF(inc), EGRFW_S16, EGRFW_V_1, EGRFW_V_BIG},
+    {DEB_OFF(dec), EGRFW_S16, EGRFW_V_1, EGRFW_V_BIG},
+    {DEB_OFF(fail_at), EGRFW_S16, EGRFW_V_1, EGRFW_V_BIG},
+    {DEB_OFF(pass_at), EGRFW_S16, EGRFW_V_NBIG, EGRFW_V_0},
+};
 
 int32_t egrfw_debounce_init(egrfw_debounce_t *d, const egrfw_debounce_cfg_t *cfg)
 {
-    if (cfg->inc < 1) {
-        return EGRFW_BAD(egrfw_debounce_cfg_t, inc);
-    }
-    if (cfg->dec < 1) {
-        return EGRFW_BAD(egrfw_debounce_cfg_t, dec);
-    }
-    if (cfg->fail_at < 1) {
-        return EGRFW_BAD(egrfw_debounce_cfg_t, fail_at);
-    }
-    if (cfg->pass_at > 0) {
-        return EGRFW_BAD(egrfw_debounce_cfg_t, pass_at);
+    const int32_t r = egrfw_check_ranges(cfg, deb_ranges, EGRFW_NROWS(deb_ranges));
+    if (r != EGRFW_OK) {
+        return r;
     }
     d->cfg = cfg;
     egrfw_debounce_reset(d);
@@ -64,16 +66,20 @@ void egrfw_debounce_restart(egrfw_debounce_t *d)
     d->count = 0;
 }
 
+#define WIN_OFF(f) ((uint16_t)offsetof(egrfw_window_cfg_t, f))
+#define WIN_AT(f) EGRFW_AT(egrfw_window_cfg_t, f, 2u)
+
+static const egrfw_range_t win_ranges[] = {
+    {WIN_OFF(window_n), EGRFW_U16, EGRFW_V_1, EGRFW_V_BIG},
+    {WIN_OFF(fail_n), EGRFW_U16 | EGRFW_HI_FIELD, EGRFW_V_1, WIN_AT(window_n)},
+    {WIN_OFF(pass_n), EGRFW_U16 | EGRFW_HI_FIELD | EGRFW_HI_OPEN, EGRFW_V_0, WIN_AT(fail_n)},
+};
+
 int32_t egrfw_window_init(egrfw_window_t *w, const egrfw_window_cfg_t *cfg)
 {
-    if (cfg->window_n < 1u) {
-        return EGRFW_BAD(egrfw_window_cfg_t, window_n);
-    }
-    if (cfg->fail_n < 1u || cfg->fail_n > cfg->window_n) {
-        return EGRFW_BAD(egrfw_window_cfg_t, fail_n);
-    }
-    if (cfg->pass_n >= cfg->fail_n) {
-        return EGRFW_BAD(egrfw_window_cfg_t, pass_n);
+    const int32_t r = egrfw_check_ranges(cfg, win_ranges, EGRFW_NROWS(win_ranges));
+    if (r != EGRFW_OK) {
+        return r;
     }
     w->cfg = cfg;
     egrfw_window_reset(w);

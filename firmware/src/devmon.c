@@ -1,23 +1,23 @@
 #include "egrfw/devmon.h"
+#include "egrfw_check.h"
 #include "egrfw_util.h"
 #include "diag_util.h"
 
+#define DEV_OFF(f) ((uint16_t)offsetof(egrfw_devmon_cfg_t, f))
+
+static const egrfw_range_t dev_ranges[] = {
+    {DEV_OFF(err_pct), EGRFW_LO_OPEN, EGRFW_V_0, EGRFW_V_BIG},
+    {DEV_OFF(progress_pct), EGRFW_LO_OPEN, EGRFW_V_0, EGRFW_V_BIG},
+    {DEV_OFF(step_pct), 0u, EGRFW_V_0, EGRFW_V_BIG},
+    {DEV_OFF(move_n_per_pct), 0u, EGRFW_V_0, EGRFW_V_1E3},
+};
+
 int32_t egrfw_devmon_init(egrfw_devmon_t *m, const egrfw_devmon_cfg_t *cfg)
 {
-    int32_t r;
-    if (!egrfw_is_pos(cfg->err_pct)) {
-        return EGRFW_BAD(egrfw_devmon_cfg_t, err_pct);
+    int32_t r = egrfw_check_ranges(cfg, dev_ranges, EGRFW_NROWS(dev_ranges));
+    if (r == EGRFW_OK) {
+        r = egrfw_sub_bad(egrfw_debounce_init(&m->deb, &cfg->deb), offsetof(egrfw_devmon_cfg_t, deb));
     }
-    if (!egrfw_is_pos(cfg->progress_pct)) {
-        return EGRFW_BAD(egrfw_devmon_cfg_t, progress_pct);
-    }
-    if (!egrfw_is_nonneg(cfg->step_pct)) {
-        return EGRFW_BAD(egrfw_devmon_cfg_t, step_pct);
-    }
-    if (!egrfw_in_range(cfg->move_n_per_pct, 0.0f, 1000.0f)) {
-        return EGRFW_BAD(egrfw_devmon_cfg_t, move_n_per_pct);
-    }
-    r = egrfw_sub_bad(egrfw_debounce_init(&m->deb, &cfg->deb), offsetof(egrfw_devmon_cfg_t, deb));
     if (r != EGRFW_OK) {
         return r;
     }

@@ -1,63 +1,30 @@
 #include "egrfw/elecmon.h"
+#include "egrfw_check.h"
 #include "egrfw_util.h"
 
 #define EGRFW_ELEC_FROZEN_WEIGHT 25u
 #include "diag_util.h"
 
-static int32_t egrfw_elecmon_check(const egrfw_elecmon_cfg_t *c)
-{
-    if (!egrfw_in_range(c->r_ohm, 1.0e-4f, 100.0f)) {
-        return EGRFW_BAD(egrfw_elecmon_cfg_t, r_ohm);
-    }
-    if (!egrfw_in_range(c->l_H, 1.0e-7f, 1.0f)) {
-        return EGRFW_BAD(egrfw_elecmon_cfg_t, l_H);
-    }
-    if (!egrfw_in_range(c->rl_tol, 0.0f, 0.8f)) {
-        return EGRFW_BAD(egrfw_elecmon_cfg_t, rl_tol);
-    }
-    if (!egrfw_is_pos(c->band_A)) {
-        return EGRFW_BAD(egrfw_elecmon_cfg_t, band_A);
-    }
-    if (!egrfw_in_range(c->filt, 1.0e-6f, 1.0f)) {
-        return EGRFW_BAD(egrfw_elecmon_cfg_t, filt);
-    }
-    if (!egrfw_is_pos(c->open_max_A)) {
-        return EGRFW_BAD(egrfw_elecmon_cfg_t, open_max_A);
-    }
-    if (!egrfw_isfinite(c->open_expect_A) || !(c->open_expect_A > c->open_max_A)) {
-        return EGRFW_BAD(egrfw_elecmon_cfg_t, open_expect_A);
-    }
-    if (!egrfw_is_pos(c->sat_duty)) {
-        return EGRFW_BAD(egrfw_elecmon_cfg_t, sat_duty);
-    }
-    return EGRFW_OK;
-}
+#define ELEC_OFF(f) ((uint16_t)offsetof(egrfw_elecmon_cfg_t, f))
 
-static int32_t egrfw_elecmon_check2(const egrfw_elecmon_cfg_t *c)
-{
-    if (!egrfw_is_pos(c->short_min_A)) {
-        return EGRFW_BAD(egrfw_elecmon_cfg_t, short_min_A);
-    }
-    if (!egrfw_isfinite(c->short_ratio) || !(c->short_ratio > 1.0f)) {
-        return EGRFW_BAD(egrfw_elecmon_cfg_t, short_ratio);
-    }
-    if (!egrfw_is_pos(c->frozen_V)) {
-        return EGRFW_BAD(egrfw_elecmon_cfg_t, frozen_V);
-    }
-    if (!egrfw_is_pos(c->oc_A)) {
-        return EGRFW_BAD(egrfw_elecmon_cfg_t, oc_A);
-    }
-    if (!egrfw_is_nonneg(c->emf_band_V)) {
-        return EGRFW_BAD(egrfw_elecmon_cfg_t, emf_band_V);
-    }
-    if (c->frozen_n < 2u) {
-        return EGRFW_BAD(egrfw_elecmon_cfg_t, frozen_n);
-    }
-    if (c->off_n < 1u) {
-        return EGRFW_BAD(egrfw_elecmon_cfg_t, off_n);
-    }
-    return EGRFW_OK;
-}
+static const egrfw_range_t elec_ranges[] = {
+    {ELEC_OFF(r_ohm), 0u, EGRFW_V_1E_4, EGRFW_V_100},
+    {ELEC_OFF(l_H), 0u, EGRFW_V_1E_7, EGRFW_V_1},
+    {ELEC_OFF(rl_tol), 0u, EGRFW_V_0, EGRFW_V_0_8},
+    {ELEC_OFF(band_A), EGRFW_LO_OPEN, EGRFW_V_0, EGRFW_V_BIG},
+    {ELEC_OFF(filt), 0u, EGRFW_V_1E_6, EGRFW_V_1},
+    {ELEC_OFF(open_max_A), EGRFW_LO_OPEN, EGRFW_V_0, EGRFW_V_BIG},
+    {ELEC_OFF(open_expect_A), EGRFW_LO_OPEN | EGRFW_LO_FIELD, EGRFW_AT(egrfw_elecmon_cfg_t, open_max_A, 4u),
+     EGRFW_V_BIG},
+    {ELEC_OFF(sat_duty), EGRFW_LO_OPEN, EGRFW_V_0, EGRFW_V_BIG},
+    {ELEC_OFF(short_min_A), EGRFW_LO_OPEN, EGRFW_V_0, EGRFW_V_BIG},
+    {ELEC_OFF(short_ratio), EGRFW_LO_OPEN, EGRFW_V_1, EGRFW_V_BIG},
+    {ELEC_OFF(frozen_V), EGRFW_LO_OPEN, EGRFW_V_0, EGRFW_V_BIG},
+    {ELEC_OFF(oc_A), EGRFW_LO_OPEN, EGRFW_V_0, EGRFW_V_BIG},
+    {ELEC_OFF(emf_band_V), 0u, EGRFW_V_0, EGRFW_V_BIG},
+    {ELEC_OFF(frozen_n), EGRFW_U16, EGRFW_V_2, EGRFW_V_BIG},
+    {ELEC_OFF(off_n), EGRFW_U16, EGRFW_V_1, EGRFW_V_BIG},
+};
 
 static int32_t egrfw_elecmon_debouncers(egrfw_elecmon_t *m, const egrfw_elecmon_cfg_t *c)
 {
@@ -80,10 +47,7 @@ static int32_t egrfw_elecmon_debouncers(egrfw_elecmon_t *m, const egrfw_elecmon_
 
 int32_t egrfw_elecmon_init(egrfw_elecmon_t *m, const egrfw_elecmon_cfg_t *cfg, float ts_s)
 {
-    int32_t r = egrfw_elecmon_check(cfg);
-    if (r == EGRFW_OK) {
-        r = egrfw_elecmon_check2(cfg);
-    }
+    int32_t r = egrfw_check_ranges(cfg, elec_ranges, EGRFW_NROWS(elec_ranges));
     if (r == EGRFW_OK && !egrfw_in_range(ts_s, 1.0e-7f, cfg->l_H / cfg->r_ohm)) {
         r = EGRFW_BAD(egrfw_elecmon_cfg_t, l_H);  /* the model wants ts within the electrical time constant */
     }

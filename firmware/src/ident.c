@@ -64,33 +64,36 @@ void egrfw_ident_cfg_default(egrfw_ident_cfg_t *cfg)
 }
 
 #define ID_OFF(f) ((uint16_t)offsetof(egrfw_ident_cfg_t, f))
+/* the ranged fields lie in 56..311: the rows count from the first (a row's offset is a byte) */
+#define ID_BASE ID_OFF(kp_spd_A_per_radps)
+#define ID_ROW(f) (ID_OFF(f) - ID_BASE)
 
 static const egrfw_range_t ident_ranges[] = {
-    {ID_OFF(kp_spd_A_per_radps), 0u, EGRFW_V_0, EGRFW_V_BIG},
-    {ID_OFF(ki_spd_A_per_rad), 0u, EGRFW_V_0, EGRFW_V_BIG},
-    {ID_OFF(n_speeds), EGRFW_U8, 1u, EGRFW_IDENT_SPEEDS_MAX},
-    {ID_OFF(n_static), EGRFW_U8, 1u, EGRFW_IDENT_POS_MAX},
-    {ID_OFF(pos_min_pct), 0u, EGRFW_V_0, EGRFW_V_100},
-    {ID_OFF(pos_max_pct), 0u, EGRFW_V_0, EGRFW_V_100},
-    {ID_OFF(sweep_lo_pct), 0u, EGRFW_V_0, EGRFW_V_100},
-    {ID_OFF(sweep_hi_pct), 0u, EGRFW_V_0, EGRFW_V_100},
-    {ID_OFF(spring_lo_pct), 0u, EGRFW_V_0, EGRFW_V_100},
-    {ID_OFF(spring_hi_pct), 0u, EGRFW_V_0, EGRFW_V_100},
-    {ID_OFF(viscous_lo_pct), 0u, EGRFW_V_0, EGRFW_V_100},
-    {ID_OFF(viscous_hi_pct), 0u, EGRFW_V_0, EGRFW_V_100},
-    {ID_OFF(avg_lo_pct), 0u, EGRFW_V_0, EGRFW_V_100},
-    {ID_OFF(avg_hi_pct), 0u, EGRFW_V_0, EGRFW_V_100},
-    {ID_OFF(spring_rpm), 0u, EGRFW_V_0, EGRFW_V_1E4},
-    {ID_OFF(viscous_lo_rpm), 0u, EGRFW_V_0_01, EGRFW_V_1E4},
-    {ID_OFF(viscous_hi_rpm), 0u, EGRFW_V_0_01, EGRFW_V_1E4},
-    {ID_OFF(transit_rpm), 0u, EGRFW_V_0_01, EGRFW_V_1E4},
-    {ID_OFF(settle_s), 0u, EGRFW_V_0, EGRFW_V_100},
-    {ID_OFF(ramp_A_per_s), 0u, EGRFW_V_1E_3, EGRFW_V_1E4},
-    {ID_OFF(break_pct), 0u, EGRFW_V_1E_3, EGRFW_V_50},
-    {ID_OFF(brake_s), 0u, EGRFW_V_0, EGRFW_V_100},
-    {ID_OFF(motion_timeout_s), 0u, EGRFW_V_1E_3, EGRFW_V_1E3},
-    {ID_OFF(motion_min_pct), 0u, EGRFW_V_0, EGRFW_V_50},
-    {ID_OFF(stop_margin_pct), 0u, EGRFW_V_0, EGRFW_V_50},
+    {ID_ROW(kp_spd_A_per_radps), 0u, EGRFW_V_0, EGRFW_V_BIG},
+    {ID_ROW(ki_spd_A_per_rad), 0u, EGRFW_V_0, EGRFW_V_BIG},
+    {ID_ROW(n_speeds), EGRFW_U8, 1u, EGRFW_IDENT_SPEEDS_MAX},
+    {ID_ROW(n_static), EGRFW_U8, 1u, EGRFW_IDENT_POS_MAX},
+    {ID_ROW(pos_min_pct), 0u, EGRFW_V_0, EGRFW_V_100},
+    {ID_ROW(pos_max_pct), 0u, EGRFW_V_0, EGRFW_V_100},
+    {ID_ROW(sweep_lo_pct), 0u, EGRFW_V_0, EGRFW_V_100},
+    {ID_ROW(sweep_hi_pct), 0u, EGRFW_V_0, EGRFW_V_100},
+    {ID_ROW(spring_lo_pct), 0u, EGRFW_V_0, EGRFW_V_100},
+    {ID_ROW(spring_hi_pct), 0u, EGRFW_V_0, EGRFW_V_100},
+    {ID_ROW(viscous_lo_pct), 0u, EGRFW_V_0, EGRFW_V_100},
+    {ID_ROW(viscous_hi_pct), 0u, EGRFW_V_0, EGRFW_V_100},
+    {ID_ROW(avg_lo_pct), 0u, EGRFW_V_0, EGRFW_V_100},
+    {ID_ROW(avg_hi_pct), 0u, EGRFW_V_0, EGRFW_V_100},
+    {ID_ROW(spring_rpm), 0u, EGRFW_V_0, EGRFW_V_1E4},
+    {ID_ROW(viscous_lo_rpm), 0u, EGRFW_V_0_01, EGRFW_V_1E4},
+    {ID_ROW(viscous_hi_rpm), 0u, EGRFW_V_0_01, EGRFW_V_1E4},
+    {ID_ROW(transit_rpm), 0u, EGRFW_V_0_01, EGRFW_V_1E4},
+    {ID_ROW(settle_s), 0u, EGRFW_V_0, EGRFW_V_100},
+    {ID_ROW(ramp_A_per_s), 0u, EGRFW_V_1E_3, EGRFW_V_1E4},
+    {ID_ROW(break_pct), 0u, EGRFW_V_1E_3, EGRFW_V_50},
+    {ID_ROW(brake_s), 0u, EGRFW_V_0, EGRFW_V_100},
+    {ID_ROW(motion_timeout_s), 0u, EGRFW_V_1E_3, EGRFW_V_1E3},
+    {ID_ROW(motion_min_pct), 0u, EGRFW_V_0, EGRFW_V_50},
+    {ID_ROW(stop_margin_pct), 0u, EGRFW_V_0, EGRFW_V_50},
 };
 
 /* Positions that must come in order (each at or above the one before): the passes lie
@@ -141,7 +144,10 @@ static int32_t ident_check_lists(const egrfw_ident_cfg_t *cfg)
 
 static int32_t ident_check(const egrfw_ident_cfg_t *cfg)
 {
-    int32_t r = egrfw_check_ranges(cfg, ident_ranges, EGRFW_NROWS(ident_ranges));
+    int32_t r = egrfw_check_ranges((const uint8_t *)cfg + ID_BASE, ident_ranges, EGRFW_NROWS(ident_ranges));
+    if (r != EGRFW_OK) {
+        r += (int32_t)ID_BASE;
+    }
     if (r == EGRFW_OK && cfg->adc_at_0pct == cfg->adc_at_100pct) {
         r = EGRFW_BAD(egrfw_ident_cfg_t, adc_at_100pct);
     }

@@ -1,33 +1,31 @@
 #include "egrfw/thermal.h"
+#include "egrfw_check.h"
 #include "egrfw_util.h"
 
-static int32_t egrfw_thermal_check_temps(const egrfw_thermal_cfg_t *cfg)
-{
-    if (!egrfw_in_range(cfg->t_amb_C, -60.0f, 200.0f)) {
-        return EGRFW_BAD(egrfw_thermal_cfg_t, t_amb_C);
-    }
-    if (!egrfw_isfinite(cfg->t_derate_C) || !(cfg->t_derate_C > cfg->t_amb_C)) {
-        return EGRFW_BAD(egrfw_thermal_cfg_t, t_derate_C);
-    }
-    if (!egrfw_in_range(cfg->t_trip_C, cfg->t_derate_C, 400.0f) || !(cfg->t_trip_C > cfg->t_derate_C)) {
-        return EGRFW_BAD(egrfw_thermal_cfg_t, t_trip_C);
-    }
-    return EGRFW_OK;
-}
+#define TH_OFF(f) ((uint16_t)offsetof(egrfw_thermal_cfg_t, f))
+#define TH_AT(f) EGRFW_AT(egrfw_thermal_cfg_t, f, 4u)
+
+static const egrfw_range_t th_model_ranges[] = {
+    {TH_OFF(r_ohm), EGRFW_LO_OPEN, EGRFW_V_0, EGRFW_V_BIG},
+    {TH_OFF(rth_K_per_W), EGRFW_LO_OPEN, EGRFW_V_0, EGRFW_V_BIG},
+};
+
+static const egrfw_range_t th_temp_ranges[] = {
+    {TH_OFF(t_amb_C), 0u, EGRFW_V_N60, EGRFW_V_200},
+    {TH_OFF(t_derate_C), EGRFW_LO_FIELD | EGRFW_LO_OPEN, TH_AT(t_amb_C), EGRFW_V_BIG},
+    {TH_OFF(t_trip_C), EGRFW_LO_FIELD | EGRFW_LO_OPEN, TH_AT(t_derate_C), EGRFW_V_400},
+};
 
 int32_t egrfw_thermal_init(egrfw_thermal_t *t, const egrfw_thermal_cfg_t *cfg, float ts_s)
 {
-    int32_t r;
-    if (!egrfw_is_pos(cfg->r_ohm)) {
-        return EGRFW_BAD(egrfw_thermal_cfg_t, r_ohm);
-    }
-    if (!egrfw_is_pos(cfg->rth_K_per_W)) {
-        return EGRFW_BAD(egrfw_thermal_cfg_t, rth_K_per_W);
+    int32_t r = egrfw_check_ranges(cfg, th_model_ranges, EGRFW_NROWS(th_model_ranges));
+    if (r != EGRFW_OK) {
+        return r;
     }
     if (!egrfw_is_pos(ts_s) || !egrfw_in_range(cfg->tau_s, ts_s, 1.0e4f)) {
         return EGRFW_BAD(egrfw_thermal_cfg_t, tau_s);
     }
-    r = egrfw_thermal_check_temps(cfg);
+    r = egrfw_check_ranges(cfg, th_temp_ranges, EGRFW_NROWS(th_temp_ranges));
     if (r != EGRFW_OK) {
         return r;
     }
