@@ -2,6 +2,7 @@
 #ifndef EGRFW_UTIL_H
 #define EGRFW_UTIL_H
 
+#include <math.h>
 #include <stdint.h>
 
 /* 1 if x is neither NaN nor +-inf (no libm needed). */
@@ -38,9 +39,11 @@ static inline float egrfw_clampf(float x, float lo, float hi)
     return x;
 }
 
+/* |x|: fabsf, one VABS.F32 on the target (a compare-and-negate takes four instructions
+ * and 14 B); -0 and a NaN come out with the sign cleared, which no comparison sees. */
 static inline float egrfw_absf(float x)
 {
-    return (x < 0.0f) ? -x : x;
+    return fabsf(x);
 }
 
 static inline float egrfw_minf(float a, float b)
