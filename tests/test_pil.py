@@ -188,7 +188,7 @@ def _pil_cost():
     return mod
 
 
-# The whole tick with the supervisor is measured at 1,656 instructions worst and ~40 % load
+# The whole tick with the supervisor is measured at 1,618 instructions worst and ~40 % load
 # (bench/pil_cost.py): over the 600 / 20 % budget, which the issue keeps open. These guard
 # against growth; the controller's own share is held to the budget.
 TICK_GUARD = 1800

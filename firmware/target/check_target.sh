@@ -16,8 +16,8 @@ SIZE=arm-none-eabi-size
 NM=arm-none-eabi-nm
 OBJDUMP=arm-none-eabi-objdump
 FLASH_BUDGET=16384  # the product image: code and its calibration object (egrfw_calibration, data in flash)
-FLASH_GUARD=22528   # 22 KB: measured 20,976 B with the supervisor (21,596 B before the table checks and
-                    # -fno-inline-small-functions); growth beyond fails
+FLASH_GUARD=22528   # 22 KB: measured 20,484 B with the supervisor (21,596 B before the table checks, fabsf
+                    # and the flags of flags.sh); growth beyond fails
 RAM_BUDGET=4096     # the product image: data, bss and the stack
 
 fail() { echo "check_target: FAIL: $*" >&2; exit 1; }
