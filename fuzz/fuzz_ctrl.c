@@ -48,10 +48,9 @@ typedef struct {
     uint8_t checked;   /* 1: the current bound is checked (the loop and the motor as the defaults') */
 } motor_t;
 
-static void check_tick(const egrfw_ctrl_t *c, const egrfw_inputs_t *in, const egrfw_outputs_t *out, motor_t *m)
+/* the duty, the enable bit and the integrators: finite and in range, the bridge off on bad inputs */
+static void check_outputs(const egrfw_ctrl_t *c, const egrfw_inputs_t *in, const egrfw_outputs_t *out)
 {
-    const egrfw_telemetry_t *t = egrfw_ctrl_telemetry(c);
-    const float i_max = c->cfg->current_loop.i_max_A;
     const uint8_t bad_in = (uint8_t)(!isfinite(in->current_A) || fabsf(in->current_A) > c->cfg->i_range_A ||
                                      !isfinite(in->vbat_V) || in->vbat_V < 0.0f || in->vbat_V > c->cfg->vbat_range_V);
     FZ_CHECK(isfinite(out->duty) && out->duty >= -1.0f && out->duty <= 1.0f);
@@ -60,12 +59,24 @@ static void check_tick(const egrfw_ctrl_t *c, const egrfw_inputs_t *in, const eg
     FZ_CHECK(!bad_in || !out->enable);
     FZ_CHECK(isfinite(egrfw_current_loop_integ(&c->cl)));
     FZ_CHECK(isfinite(c->i_ref_pos_A));
+}
+
+/* the supervisor's reaction and limits as the telemetry reports them */
+static void check_telemetry(const egrfw_ctrl_t *c, const egrfw_outputs_t *out)
+{
+    const egrfw_telemetry_t *t = egrfw_ctrl_telemetry(c);
     FZ_CHECK(t->reaction <= EGRFW_REACT_OFF);
     FZ_CHECK(t->reaction < EGRFW_REACT_SUSPEND || !out->enable);
-    FZ_CHECK(isfinite(t->i_lim_A) && t->i_lim_A >= 0.0f && t->i_lim_A <= i_max);
+    FZ_CHECK(isfinite(t->i_lim_A) && t->i_lim_A >= 0.0f && t->i_lim_A <= c->cfg->current_loop.i_max_A);
     FZ_CHECK(isfinite(t->current_ref_A) && fabsf(t->current_ref_A) <= t->i_lim_A + 1e-3f);
     FZ_CHECK(isfinite(t->setpoint_fw_pct) && isfinite(t->t_winding_C) && isfinite(t->t_bridge_C));
-    if (m->truthful && m->checked && fabsf(m->i_A) > 1.1f * i_max) {
+}
+
+static void check_tick(const egrfw_ctrl_t *c, const egrfw_inputs_t *in, const egrfw_outputs_t *out, motor_t *m)
+{
+    check_outputs(c, in, out);
+    check_telemetry(c, out);
+    if (m->truthful && m->checked && fabsf(m->i_A) > 1.1f * c->cfg->current_loop.i_max_A) {
         m->over++;
         FZ_CHECK(m->over < 20u);
     } else {

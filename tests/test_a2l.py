@@ -104,9 +104,8 @@ def _dwarf_leaves(elf: Path, var: str, member: str = "") -> tuple[int, dict[str,
         return int(sym["st_value"]), out
 
 
-def _compare(text: str, elf: Path) -> list[str]:
-    """Every config and telemetry field of the image's DWARF in the A2L at its address, size and type."""
-    a2l = addresses(text)
+def _compare_calibration(a2l: dict, elf: Path) -> list[str]:
+    """Every config field of the image's DWARF in the A2L at its address, size and type."""
     wrong = []
     cal_base, cal = _dwarf_leaves(elf, CAL_SYMBOL)
     names = {lf.path.removeprefix("cfg."): lf.path for lf in calibration_leaves()}
@@ -131,6 +130,12 @@ def _compare(text: str, elf: Path) -> list[str]:
             wrong.append(f"{dotted}: the ELF's count is {base}, the axis layout has UBYTE")
         if layout != want:
             wrong.append(f"{dotted}: {layout} but the ELF's type is {base} ({size} B)")
+    return wrong
+
+
+def _compare_telemetry(a2l: dict, elf: Path) -> list[str]:
+    """Every telemetry field of the image's DWARF in the A2L at its address and type."""
+    wrong = []
     tlm_base, tlm = _dwarf_leaves(elf, "ctrl", "tlm")
     for name, (off, size, base) in tlm.items():  # off: in ctrl (target layout, with its pointers)
         got = a2l.get(name)
@@ -139,6 +144,12 @@ def _compare(text: str, elf: Path) -> list[str]:
         elif got != ("MEASUREMENT", tlm_base + off, DWARF_A2L[base]):
             wrong.append(f"tlm.{name}: {got}, the ELF has 0x{tlm_base + off:X} {base} ({size} B)")
     return wrong
+
+
+def _compare(text: str, elf: Path) -> list[str]:
+    """Every config and telemetry field of the image's DWARF in the A2L at its address, size and type."""
+    a2l = addresses(text)
+    return _compare_calibration(a2l, elf) + _compare_telemetry(a2l, elf)
 
 
 def test_every_field_at_the_elfs_address_size_and_type(built):
