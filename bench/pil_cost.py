@@ -415,7 +415,7 @@ def image_sizes(tmp: Path) -> dict[str, tuple[int, int]]:
     return sizes
 
 
-def main() -> int:
+def parse_args() -> argparse.Namespace:
     ap = argparse.ArgumentParser()
     ap.add_argument("--valve", default="valves/default.toml")
     ap.add_argument("--duration", type=float, default=10.0, help="simulated s per controller (the staircase is 10 s)")
@@ -424,8 +424,24 @@ def main() -> int:
     )
     ap.add_argument("--controllers", default=",".join(c for c in tuning.CONTROLLERS if c != "etb_pid"))  # the image has no etb_pid
     ap.add_argument("--explain", action="store_true", help="rerun each worst tick and say where its instructions went")
-    args = ap.parse_args()
-    valve = load_valve(args.valve)
+    return ap.parse_args()
+
+
+def explain_worst(valve, results: dict, duration: float, elf: Path, so: Path, tmp: Path) -> dict:
+    """Each controller's worst tick rerun with a trace: its instructions by source line."""
+    insns = {a: (mn, ops) for a, mn, ops in disassemble(elf)}
+    explained = {}
+    for c, r in results.items():
+        if c.startswith("ident") or c in ("off", "current"):  # no position task to explain
+            continue
+        k = int(summarise(r)["worst_k"])
+        rr = run_controller(valve, c, duration, elf, so, tmp, trace=k, n=k + 10)  # the same steps up to k
+        explained[c] = (k, explain(elf, insns, rr["trace"]))
+    return explained
+
+
+def measure(args: argparse.Namespace, valve) -> dict:
+    """Every controller and identification procedure run on the PIL image; sizes and static stack bounds."""
     with tempfile.TemporaryDirectory(prefix="pil-cost-") as td:
         tmp = Path(td)
         so = build_plugin(tmp)
@@ -441,28 +457,22 @@ def main() -> int:
         for proc in IDENT_PROCEDURES if args.ident_duration > 0 else ():
             r = results[f"ident {proc}"] = run_ident(valve, proc, args.ident_duration, elf_id, so, tmp)
             print(f"  ran ident {proc}: {r['n']} ticks, phases {r['phases']}", file=sys.stderr, flush=True)
-        explained = {}
-        if args.explain:
-            insns = {a: (mn, ops) for a, mn, ops in disassemble(elf)}
-            for c, r in results.items():
-                if c.startswith("ident") or c in ("off", "current"):  # no position task to explain
-                    continue
-                k = int(summarise(r)["worst_k"])
-                rr = run_controller(valve, c, args.duration, elf, so, tmp, trace=k, n=k + 10)  # the same steps up to k
-                explained[c] = (k, explain(elf, insns, rr["trace"]))
-        sbound, spath = static_stack(elf, elf.parent / f"{elf.stem}.obj")
+        explained = explain_worst(valve, results, args.duration, elf, so, tmp) if args.explain else {}
+        stack = {"pil": static_stack(elf, elf.parent / f"{elf.stem}.obj")}
         prod_elf = tmp / "target" / "egrfw_target.elf"
-        pbound, ppath = static_stack(prod_elf, tmp / "target" / "lto") if prod_elf.is_file() else (0, [])
-        tbound, tpath = static_stack(prod_elf, tmp / "target" / "lto", INIT) if prod_elf.is_file() else (0, [])
+        stack["product"] = static_stack(prod_elf, tmp / "target" / "lto") if prod_elf.is_file() else (0, [])
+        stack["tick"] = static_stack(prod_elf, tmp / "target" / "lto", INIT) if prod_elf.is_file() else (0, [])
+    return {"results": results, "explained": explained, "sizes": sizes, "stack": stack}
 
-    print(f"Firmware cost on the Cortex-M4F (QEMU mps2-an386, product image, {valve.name} valve)")
+
+def print_table(results: dict) -> bool:
+    """The cost table; True when every run's worst tick and load are within the targets."""
     print("instructions per 20 kHz tick, median / worst; the task columns: that task's part of a tick")
-    hdr = (
+    print(
         f"{'controller':15s} {'ticks':>7s} {'tick':>11s} {'CL-only tick':>13s} {'pos-task tick':>13s} "
         f"{'supervisor':>11s} {'pos task':>11s} {'current loop':>12s} {'ident':>11s} {'vdiv+vsqrt':>10s} {'CPI':>5s} "
         f"{'worst us':>8s} {'load %':>6s}"
     )
-    print(hdr)
     ok = True
     for c, r in results.items():
         s = summarise(r)
@@ -474,6 +484,10 @@ def main() -> int:
         )
         ok &= int(s["tick"].max()) <= BUDGET_INSTR and s["load"] <= BUDGET_LOAD
         results[c]["summary"] = s
+    return ok
+
+
+def print_worst(results: dict) -> None:
     print()
     print("the worst tick of each: instructions by task, VDIV/VSQRT, modelled cycles")
     for c, r in results.items():
@@ -485,6 +499,9 @@ def main() -> int:
         print(
             f"  {c:15s} tick {k}: {int(s['tick'][k])} ({parts}), {int(s['div'][k])} VDIV/VSQRT, {int(s['cyc'][k])} cycles"
         )
+
+
+def print_latency(results: dict, explained: dict) -> None:
     print()
     print("PWM duty ready after (modelled cycles at 80 MHz, from the tick's start), median / worst in us:")
     for c, r in results.items():
@@ -500,6 +517,9 @@ def main() -> int:
     for c, (k, lines) in explained.items():
         print(f"  {c} tick {k}, instructions by source line (innermost inlined function):")
         print("\n".join(lines))
+
+
+def print_crosscheck(results: dict) -> None:
     print()
     print("cross-check, mean instructions per tick incl. the marker glue: SysTick x 40 (-icount) vs the plugin")
     for c, r in results.items():
@@ -508,10 +528,15 @@ def main() -> int:
     for c, r in results.items():
         if c.startswith("ident"):
             print(f"{c}: {r['n'] * plant.PERIOD_S:g} s, phases {r['phases']} (5: done)")
+
+
+def print_memory(results: dict, sizes: dict, stack: dict) -> bool:
+    """Stack (painted and static) and image sizes; True when within the budgets."""
     ctl = [r for c, r in results.items() if not c.startswith("ident")]
     peak_init = max(r["init"]["stack_peak_B"] for r in ctl)
     peak_tick = max(r["ticks"]["stack_peak_B"] for r in ctl)
     base = max(r["ticks"]["stack_base_B"] for r in ctl)
+    (sbound, spath), (pbound, ppath), (tbound, tpath) = stack["pil"], stack["product"], stack["tick"]
     print()
     print(
         f"stack of the PIL image (painted, from the top of RAM): boot + init {peak_init} B, ticks {peak_tick} B "
@@ -526,13 +551,27 @@ def main() -> int:
     print("  a tick run from the PWM interrupt would add its exception frame: 104 B with the FPU context")
     for k, (fl, ram) in sizes.items():
         print(f"image {k:8s} flash {fl:6d} B  ram (data+bss) {ram:5d} B")
+    ok = peak_tick <= BUDGET_STACK_B
     if "product" in sizes:
         fl, ram = sizes["product"]
-        stack = max(peak_tick, pbound)
-        total = ram + stack
-        print(f"product: flash {fl} B of {BUDGET_FLASH_B}, RAM {ram} B + stack {stack} B = {total} B of {BUDGET_RAM_B}")
-        ok &= fl <= BUDGET_FLASH_B and total <= BUDGET_RAM_B and stack <= BUDGET_STACK_B
-    ok &= peak_tick <= BUDGET_STACK_B
+        worst = max(peak_tick, pbound)
+        total = ram + worst
+        print(f"product: flash {fl} B of {BUDGET_FLASH_B}, RAM {ram} B + stack {worst} B = {total} B of {BUDGET_RAM_B}")
+        ok &= fl <= BUDGET_FLASH_B and total <= BUDGET_RAM_B and worst <= BUDGET_STACK_B
+    return ok
+
+
+def main() -> int:
+    args = parse_args()
+    valve = load_valve(args.valve)
+    m = measure(args, valve)
+    results = m["results"]
+    print(f"Firmware cost on the Cortex-M4F (QEMU mps2-an386, product image, {valve.name} valve)")
+    ok = print_table(results)
+    print_worst(results)
+    print_latency(results, m["explained"])
+    print_crosscheck(results)
+    ok &= print_memory(results, m["sizes"], m["stack"])
     print(
         f"targets (worst tick <= {BUDGET_INSTR} instructions, load <= {100 * BUDGET_LOAD:g} %, stack <= "
         f"{BUDGET_STACK_B} B, image within budget): {'met' if ok else 'NOT met'}"
