@@ -27,7 +27,7 @@ set(EGRFW_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/src/etb_pid.c
 )
 # The supervisor's blocks (monitors, DTC memory, thermal model, end stops).
-foreach(b debounce dtc thermal posmon elecmon supplymon devmon jammon stickmon endstop clean diag diag_defaults)
+foreach(b debounce dtc thermal posmon elecmon offmon supplymon devmon jammon stickmon endstop clean diag diag_defaults)
   list(APPEND EGRFW_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/${b}.c)
 endforeach()
 
@@ -58,6 +58,7 @@ set(EGRFW_PUBLIC_HEADERS
   ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/thermal.h
   ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/posmon.h
   ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/elecmon.h
+  ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/offmon.h
   ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/supplymon.h
   ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/devmon.h
   ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/jammon.h

@@ -34,6 +34,9 @@ static int32_t egrfw_diag_init_monitors(egrfw_diag_t *d, const egrfw_diag_cfg_t 
         r = SUB(egrfw_elecmon_init(&d->elec, &c->elec, ts_s), elec);
     }
     if (r == EGRFW_OK) {
+        r = SUB(egrfw_offmon_init(&d->off, &c->off), off);
+    }
+    if (r == EGRFW_OK) {
         r = SUB(egrfw_supplymon_init(&d->supply, &c->supply), supply);
     }
     if (r == EGRFW_OK) {
@@ -114,6 +117,7 @@ void egrfw_diag_reset(egrfw_diag_t *d)
 {
     egrfw_posmon_reset(&d->pos);
     egrfw_elecmon_reset(&d->elec);
+    egrfw_offmon_reset(&d->off);
     egrfw_supplymon_reset(&d->supply);
     egrfw_thermal_reset(&d->winding);
     egrfw_thermal_reset(&d->bridge);
@@ -165,7 +169,8 @@ typedef char egrfw_diag_result_bits[(EGRFW_TEST_NONE == 0 && EGRFW_TEST_PASS == 
 static void egrfw_diag_results_fast(egrfw_diag_t *d)
 {
     const uint8_t open = egrfw_elecmon_open(&d->elec), shrt = d->elec.shrt.result, oc = d->elec.oc.result;
-    const uint8_t sensor = d->elec.sensor.result, internal = d->internal.result, sp = d->setpoint.result;
+    const uint8_t sensor = (d->off.deb.result == EGRFW_TEST_FAIL) ? EGRFW_TEST_FAIL : d->elec.sensor.result;
+    const uint8_t internal = d->internal.result, sp = d->setpoint.result;
     d->fail_now = (d->fail_now & ~(uint32_t)EGRFW_DIAG_FAST) | EGRFW_DIAG_FAILS(open, MOTOR_OPEN) |
                   EGRFW_DIAG_FAILS(shrt, MOTOR_SHORT) | EGRFW_DIAG_FAILS(oc, OVERCURRENT) |
                   EGRFW_DIAG_FAILS(sensor, CUR_SENSOR) | EGRFW_DIAG_FAILS(internal, INTERNAL) |
@@ -306,6 +311,7 @@ static void egrfw_diag_pos_sensors(egrfw_diag_t *d, const egrfw_diag_obs_t *o)
     egrfw_posmon_step(&d->pos, o->pos_adc, egrfw_elecmon_take_emf(&d->elec), egrfw_absf(i),
                       (uint8_t)(o->bridge_on && !d->supply.suspend && !circuit));
     egrfw_endstop_step(&d->stop, o->pos_adc, o->setpoint_pct, i, o->bridge_on, pos_ok);
+    (void)egrfw_offmon_step(&d->off, d->elec.emf_V, d->elec.i_filt_A, d->pos.still, o->bridge_on);
     egrfw_diag_results_sensors(d);
 }
 

@@ -37,6 +37,15 @@
         .sensor_deb = {1, 1, 100, -100},  /* 5 ms of residual (a valve creeping after a pulse fools it for ~1 ms); a frozen reading counts 25 times */
         .oc_deb = {1, 1, 10, -100},     /* 0.5 ms */
     },
+    .off = {
+        .tol_ohm = 0.05f,                /* elec's rl_tol r_ohm */
+        .creep_V = 0.3f,                /* a valve at rest: 0; slipping below one count after a move: ~0.3 V at most */
+        .max_V = 2.0f,                  /* an offset up to i_max */
+        .ref_filt = 0.002f,             /* 0.25 s: the winding's R drifts slower */
+        .ref_n = 2u,                    /* 1 ms */
+        .judge_n = 10u,                 /* 5 ms, as pos.still_n */
+        .deb = {1, 1, 16, -16},         /* 8 ms: a valve starting to move shows a count by then (1 ms lag) */
+    },
     .supply = {
         .under_V = 5.0f,                /* an ISO 16750-2 level-2 crank (6.5 V +-1 V for 10 s) keeps control */
         .under_resume_V = 5.5f,         /* the valve must run from 9 V and holds down to 5.5 V (a stall takes 55 A there) */

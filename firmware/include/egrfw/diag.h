@@ -25,6 +25,7 @@
 #include "egrfw/thermal.h"
 #include "egrfw/posmon.h"
 #include "egrfw/elecmon.h"
+#include "egrfw/offmon.h"
 #include "egrfw/supplymon.h"
 #include "egrfw/devmon.h"
 #include "egrfw/jammon.h"
@@ -35,6 +36,7 @@
 typedef struct {
     egrfw_posmon_cfg_t pos;      /* -: position sensor */
     egrfw_elecmon_cfg_t elec;    /* -: current sensor and motor circuit */
+    egrfw_offmon_cfg_t off;      /* -: current-sensor offset step, still valve (position task) */
     egrfw_supplymon_cfg_t supply;  /* -: supply voltage */
     egrfw_thermal_cfg_t winding; /* -: motor winding I2t */
     egrfw_thermal_cfg_t bridge;  /* -: H-bridge I2t */
@@ -76,6 +78,7 @@ typedef struct {
     const egrfw_diag_cfg_t *cfg;
     egrfw_posmon_t pos;
     egrfw_elecmon_t elec;
+    egrfw_offmon_t off;
     egrfw_supplymon_t supply;
     egrfw_thermal_t winding;
     egrfw_thermal_t bridge;
