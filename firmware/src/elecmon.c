@@ -182,7 +182,8 @@ static void egrfw_elecmon_still(egrfw_elecmon_t *m, float v, uint8_t *open, uint
     m->i_model_A = m->a * (m->i_model_A + m->b * v);
     *open = is_open ? EGRFW_TEST_FAIL : ((ia >= c->open_max_A) ? EGRFW_TEST_PASS : EGRFW_TEST_NONE);
     *shrt = is_short ? EGRFW_TEST_FAIL : EGRFW_TEST_PASS;
-    *sensor = egrfw_elecmon_sensor(egrfw_absf(m->r_filt_A) <= band, (uint8_t)(!is_open && !is_short));
+    *sensor = egrfw_elecmon_sensor(egrfw_absf(m->r_filt_A) <= band,
+                                   (uint8_t)(!is_open && !is_short && (im <= c->band_A || !same)));
 }
 
 /* moving: an open circuit shows as a saturated duty without current; opening only (against

@@ -61,6 +61,7 @@ uint8_t egrfw_offmon_step(egrfw_offmon_t *m, float emf_V, float i_A, uint16_t st
 {
     const egrfw_offmon_cfg_t *c = m->cfg;
     float dc, di;
+    uint8_t sample;
     if (still_n < c->ref_n || !on) {
         m->have_ref = 0u;
         egrfw_debounce_restart(&m->deb);
@@ -76,7 +77,10 @@ uint8_t egrfw_offmon_step(egrfw_offmon_t *m, float emf_V, float i_A, uint16_t st
     }
     dc = emf_V - m->c_ref_V;
     di = i_A - m->i_ref_A;
-    m->c_ref_V += c->ref_filt * dc;
-    m->i_ref_A += c->ref_filt * di;
-    return egrfw_debounce_step(&m->deb, egrfw_offmon_sample(c, egrfw_absf(dc), egrfw_absf(di)));
+    sample = egrfw_offmon_sample(c, egrfw_absf(dc), egrfw_absf(di));
+    if (sample != EGRFW_TEST_NONE) {  /* not after the motion of a valve with frozen counts */
+        m->c_ref_V += c->ref_filt * dc;
+        m->i_ref_A += c->ref_filt * di;
+    }
+    return egrfw_debounce_step(&m->deb, sample);
 }

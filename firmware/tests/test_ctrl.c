@@ -16,6 +16,7 @@ static void quiet(egrfw_ctrl_cfg_t *k)
     k->diag.elec.open_deb.fail_at = 32767;
     k->diag.elec.open_sat_deb.fail_at = 32767;
     k->diag.elec.sensor_deb.fail_at = 32767;
+    k->diag.off.deb.fail_at = 32767;  /* the stub plant reads no current */
     k->diag.elec.frozen_V = 1.0e30f;  /* no frozen-reading evidence either */
 }
 

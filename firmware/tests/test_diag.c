@@ -17,6 +17,7 @@ typedef struct {
     float r_ohm;      /* the true resistance */
     float i_true;     /* the true current of a still valve, A */
     float v;          /* the voltage the "controller" applies, V */
+    float offset;     /* the current sensor's offset, A */
     uint32_t tick;
     uint32_t rng;
 } rig_t;
@@ -58,7 +59,7 @@ static void rig_tick(rig_t *r)
     const float v = t_minf(r->v, r->d.out.i_lim_A * r->r_ohm);
     r->o.v_applied_V = r->o.bridge_on ? v : 0.0f;
     r->i_true = a * r->i_true + (1.0f - a) * r->o.v_applied_V / r->r_ohm;
-    r->o.i_meas_A = r->i_true + 0.05f * ((float)(r->rng >> 8) * (1.0f / 8388608.0f) - 1.0f);
+    r->o.i_meas_A = r->i_true + r->offset + 0.05f * ((float)(r->rng >> 8) * (1.0f / 8388608.0f) - 1.0f);
     r->o.i_ref_A = r->i_true;
     r->o.pos_fresh = (uint8_t)(r->tick % 10u == 0u);
     egrfw_diag_step(&r->d, &r->o);
@@ -105,6 +106,7 @@ static void test_diag_init_names_the_field(void **state)
 #define BAD(field) EGRFW_BAD(egrfw_diag_cfg_t, field)
     CHECK(pos.still_n, 0u, BAD(pos.still_n));
     CHECK(elec.oc_A, 0.0f, BAD(elec.oc_A));
+    CHECK(off.creep_V, 0.0f, BAD(off.creep_V));
     CHECK(supply.resume_n, 0u, BAD(supply.resume_n));
     CHECK(winding.tau_s, 0.0f, BAD(winding.tau_s));
     CHECK(bridge.r_ohm, 0.0f, BAD(bridge.r_ohm));
@@ -492,11 +494,33 @@ static void test_diag_position_stuck_while_moving(void **state)
     assert_int_equal(status(&r, EGRFW_DTC_MOTOR_OPEN) & EGRFW_DTC_TF, 0);
 }
 
+static void test_diag_current_offset_step_at_a_still_valve(void **state)
+{
+    rig_t r;
+    int k;
+    (void)state;
+    rig_init(&r);
+    r.v = 1.0f;  /* holding 10 A: +10 A on the sensor is within the R band there (R / 2) */
+    rig_run(&r, WARM);
+    assert_no_dtc(&r);
+    r.offset = 10.0f;
+    for (k = 0; k < SECOND && (status(&r, EGRFW_DTC_CUR_SENSOR) & EGRFW_DTC_TF) == 0u; k++) {
+        rig_tick(&r);
+    }
+    /* the offset monitor's change test (8 ms debounce on the position task), not the band */
+    assert_true(k > 150 && k < 220);
+    assert_int_equal(r.d.off.deb.result, EGRFW_TEST_FAIL);
+    assert_int_not_equal(r.d.elec.sensor.result, EGRFW_TEST_FAIL);
+    rig_run(&r, 2);
+    assert_int_equal(r.d.out.reaction, EGRFW_REACT_OFF);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_diag_init_names_the_field),
         cmocka_unit_test(test_diag_healthy_hold_sets_nothing),
+        cmocka_unit_test(test_diag_current_offset_step_at_a_still_valve),
         cmocka_unit_test(test_diag_position_sensor_open_is_latched_safe_state),
         cmocka_unit_test(test_diag_crank_dip_suspends_and_resumes_without_dtc),
         cmocka_unit_test(test_diag_thermal_derating),
