@@ -387,6 +387,16 @@ static void egrfw_diag_cleaning(egrfw_diag_t *d)
     d->out.setpoint_pct = d->clean.setpoint_pct;
 }
 
+/* still: no count change for a while, and no EMF travel the counts did not show; with the
+ * bridge off (no EMF observed, none to travel on) and the position sensor not failed, the
+ * counts alone (a travel left from before, however small, would block the zero point) */
+static uint8_t egrfw_diag_still(const egrfw_diag_t *d, const egrfw_diag_obs_t *o)
+{
+    const uint8_t quiet = (uint8_t)(d->pos.travel_pct <= 0.0f ||
+                                    (!o->bridge_on && (d->fail_now & EGRFW_DIAG_POS_SENSOR) == 0u));
+    return (uint8_t)(egrfw_posmon_still(&d->pos) && quiet);
+}
+
 void egrfw_diag_step(egrfw_diag_t *d, const egrfw_diag_obs_t *o)
 {
     uint8_t done;
@@ -398,8 +408,7 @@ void egrfw_diag_step(egrfw_diag_t *d, const egrfw_diag_obs_t *o)
         d->i2_sum_A2 += i * i;
         d->i2_n++;
     }
-    /* still: no count change for a while, and no EMF travel the counts did not show */
-    egrfw_elecmon_step(&d->elec, o, (uint8_t)(egrfw_posmon_still(&d->pos) && d->pos.travel_pct <= 0.0f));
+    egrfw_elecmon_step(&d->elec, o, egrfw_diag_still(d, o));
     egrfw_diag_results_fast(d);
     done = egrfw_diag_pos_part(d, o);
     egrfw_diag_react_due(d, o, egrfw_diag_report(d, o));

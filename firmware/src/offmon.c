@@ -45,7 +45,7 @@ void egrfw_offmon_reset(egrfw_offmon_t *m)
  * resistance error at a smaller current; the reference follows at once */
 static uint8_t egrfw_offmon_settles(const egrfw_offmon_t *m, float emf_V)
 {
-    return (uint8_t)(emf_V * m->c_ref_V >= 0.0f && egrfw_absf(emf_V) <= egrfw_absf(m->c_ref_V));
+    return (uint8_t)(emf_V * (m->c_ref_V - emf_V) >= 0.0f);  /* same sign, |emf| <= |c_ref|, or 0 */
 }
 
 /* the change of c judged: beyond the resistance error and creep an offset, up to max_V */

@@ -515,12 +515,57 @@ static void test_diag_current_offset_step_at_a_still_valve(void **state)
     assert_int_equal(r.d.out.reaction, EGRFW_REACT_OFF);
 }
 
+/* the bridge off at a still valve: the zero point judges the sensor even when an EMF travel
+ * from before is left (it cannot grow with no EMF observed); not with the position sensor failed */
+static int bridge_off_ticks_to_sensor_fault(rig_t *r, float offset_A, int max)
+{
+    int k;
+    r->o.bridge_on = 0u;
+    r->o.v_applied_V = 0.0f;
+    for (k = 1; k <= max; k++) {
+        r->o.i_meas_A = offset_A + 0.01f * (float)(k & 3);
+        r->o.pos_fresh = (uint8_t)(k % 10 == 0);
+        egrfw_diag_step(&r->d, &r->o);
+        if ((status(r, EGRFW_DTC_CUR_SENSOR) & EGRFW_DTC_TF) != 0u) {
+            return k;
+        }
+    }
+    return -1;
+}
+
+static void test_diag_zero_point_despite_a_travel_residue(void **state)
+{
+    rig_t r;
+    int n;
+    (void)state;
+    rig_init(&r);
+    rig_run(&r, WARM);
+    r.d.pos.travel_pct = 0.001f;  /* a hundredth of a count, left from pushing at a stop */
+    n = bridge_off_ticks_to_sensor_fault(&r, 3.0f, 1000);
+    assert_true(n > r.cfg.elec.off_n && n < r.cfg.elec.off_n + 150);  /* off_n, then the 5 ms debounce */
+    /* the same with the position sensor failed: its counts cannot tell a coasting valve */
+    rig_init(&r);
+    rig_run(&r, WARM);
+    r.d.pos.travel_pct = 0.001f;
+    r.d.pos.stuck.result = EGRFW_TEST_FAIL;
+    assert_int_equal(bridge_off_ticks_to_sensor_fault(&r, 3.0f, 1000), -1);
+    /* ... and with the bridge on a travel blocks the still tests as before */
+    rig_init(&r);
+    rig_run(&r, WARM);
+    r.d.pos.travel_pct = 0.001f;
+    r.v = 0.0f;
+    r.offset = 3.0f;
+    rig_run(&r, 1000);
+    assert_int_equal(status(&r, EGRFW_DTC_CUR_SENSOR) & EGRFW_DTC_TF, 0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_diag_init_names_the_field),
         cmocka_unit_test(test_diag_healthy_hold_sets_nothing),
         cmocka_unit_test(test_diag_current_offset_step_at_a_still_valve),
+        cmocka_unit_test(test_diag_zero_point_despite_a_travel_residue),
         cmocka_unit_test(test_diag_position_sensor_open_is_latched_safe_state),
         cmocka_unit_test(test_diag_crank_dip_suspends_and_resumes_without_dtc),
         cmocka_unit_test(test_diag_thermal_derating),
