@@ -3,7 +3,7 @@
  *
  * Every tick: the non-finite check, the electrical monitor, the current's I2t sum.
  * On position ticks (o->pos_fresh): supply, thermal derating, position sensor, end
- * stops, then the performance monitors (deviation, jam with its freeing retry,
+ * stops, the current sensor's offset step (offmon), then the performance monitors (deviation, jam with its freeing retry,
  * sticking, the setpoint input) and the cleaning routine.
  * Enable conditions and dependencies: the performance monitors run only with the supply
  * at or above perf_min_V, a position controller driving the bridge, outside the
