@@ -142,6 +142,8 @@ void egrfw_diag_reset(egrfw_diag_t *d)
     d->tick = 0u;
     d->latched = 0u;
     d->react_due = 1u;
+    d->still_on = 0u;
+    d->still_off = 0u;
     egrfw_diag_confirm_all(d);
 }
 
@@ -293,6 +295,17 @@ static void egrfw_diag_thermal(egrfw_diag_t *d)
     d->i2_n = 0u;
 }
 
+/* the still valve for the electrical monitor, from the position part (whose state it reads):
+ * no count change for a while and no EMF travel the counts did not show; with the bridge off
+ * (no EMF observed, none to travel on) and the position sensor not failed, the counts alone
+ * (a travel left from before, however small, would block the zero point) */
+static void egrfw_diag_still(egrfw_diag_t *d)
+{
+    const uint8_t still = egrfw_posmon_still(&d->pos);
+    d->still_on = (uint8_t)(still && d->pos.travel_pct <= 0.0f);
+    d->still_off = (uint8_t)(d->still_on || (still && (d->fail_now & EGRFW_DIAG_POS_SENSOR) == 0u));
+}
+
 /* the position part, first: supply, thermal models, the frame's observation, the position
  * sensor and the end stops */
 static void egrfw_diag_pos_sensors(egrfw_diag_t *d, const egrfw_diag_obs_t *o)
@@ -313,6 +326,7 @@ static void egrfw_diag_pos_sensors(egrfw_diag_t *d, const egrfw_diag_obs_t *o)
     egrfw_endstop_step(&d->stop, o->pos_adc, o->setpoint_pct, i, o->bridge_on, pos_ok);
     (void)egrfw_offmon_step(&d->off, d->elec.emf_V, d->elec.i_filt_A, d->pos.still, o->bridge_on);
     egrfw_diag_results_sensors(d);
+    egrfw_diag_still(d);
 }
 
 /* ... second: the performance monitors on the frame's observation */
@@ -387,16 +401,6 @@ static void egrfw_diag_cleaning(egrfw_diag_t *d)
     d->out.setpoint_pct = d->clean.setpoint_pct;
 }
 
-/* still: no count change for a while, and no EMF travel the counts did not show; with the
- * bridge off (no EMF observed, none to travel on) and the position sensor not failed, the
- * counts alone (a travel left from before, however small, would block the zero point) */
-static uint8_t egrfw_diag_still(const egrfw_diag_t *d, const egrfw_diag_obs_t *o)
-{
-    const uint8_t quiet = (uint8_t)(d->pos.travel_pct <= 0.0f ||
-                                    (!o->bridge_on && (d->fail_now & EGRFW_DIAG_POS_SENSOR) == 0u));
-    return (uint8_t)(egrfw_posmon_still(&d->pos) && quiet);
-}
-
 void egrfw_diag_step(egrfw_diag_t *d, const egrfw_diag_obs_t *o)
 {
     uint8_t done;
@@ -408,7 +412,7 @@ void egrfw_diag_step(egrfw_diag_t *d, const egrfw_diag_obs_t *o)
         d->i2_sum_A2 += i * i;
         d->i2_n++;
     }
-    egrfw_elecmon_step(&d->elec, o, egrfw_diag_still(d, o));
+    egrfw_elecmon_step(&d->elec, o, o->bridge_on ? d->still_on : d->still_off);
     egrfw_diag_results_fast(d);
     done = egrfw_diag_pos_part(d, o);
     egrfw_diag_react_due(d, o, egrfw_diag_report(d, o));

@@ -104,6 +104,8 @@ typedef struct {
     uint16_t i2_n;               /* ticks in i2_sum_A2 */
     egrfw_diag_frame_t frame;    /* the position part's observation */
     uint8_t react_due;           /* 1: the reaction is to be worked out afresh (a reset or a clear) */
+    uint8_t still_on;            /* 1: still for the electrical monitor with the bridge on (from the position part) */
+    uint8_t still_off;           /* 1: ... with the bridge off */
 } egrfw_diag_t;
 
 /* Fills cfg with the defaults for the default valve (20 kHz tick, 2 kHz position task). */
