@@ -17,6 +17,7 @@ typedef struct {
     float r_ohm;      /* the true resistance */
     float i_true;     /* the true current of a still valve, A */
     float v;          /* the voltage the "controller" applies, V */
+    float offset;     /* the current sensor's offset, A */
     uint32_t tick;
     uint32_t rng;
 } rig_t;
@@ -58,7 +59,7 @@ static void rig_tick(rig_t *r)
     const float v = t_minf(r->v, r->d.out.i_lim_A * r->r_ohm);
     r->o.v_applied_V = r->o.bridge_on ? v : 0.0f;
     r->i_true = a * r->i_true + (1.0f - a) * r->o.v_applied_V / r->r_ohm;
-    r->o.i_meas_A = r->i_true + 0.05f * ((float)(r->rng >> 8) * (1.0f / 8388608.0f) - 1.0f);
+    r->o.i_meas_A = r->i_true + r->offset + 0.05f * ((float)(r->rng >> 8) * (1.0f / 8388608.0f) - 1.0f);
     r->o.i_ref_A = r->i_true;
     r->o.pos_fresh = (uint8_t)(r->tick % 10u == 0u);
     egrfw_diag_step(&r->d, &r->o);
@@ -105,6 +106,7 @@ static void test_diag_init_names_the_field(void **state)
 #define BAD(field) EGRFW_BAD(egrfw_diag_cfg_t, field)
     CHECK(pos.still_n, 0u, BAD(pos.still_n));
     CHECK(elec.oc_A, 0.0f, BAD(elec.oc_A));
+    CHECK(off.creep_V, 0.0f, BAD(off.creep_V));
     CHECK(supply.resume_n, 0u, BAD(supply.resume_n));
     CHECK(winding.tau_s, 0.0f, BAD(winding.tau_s));
     CHECK(bridge.r_ohm, 0.0f, BAD(bridge.r_ohm));
@@ -492,11 +494,78 @@ static void test_diag_position_stuck_while_moving(void **state)
     assert_int_equal(status(&r, EGRFW_DTC_MOTOR_OPEN) & EGRFW_DTC_TF, 0);
 }
 
+static void test_diag_current_offset_step_at_a_still_valve(void **state)
+{
+    rig_t r;
+    int k;
+    (void)state;
+    rig_init(&r);
+    r.v = 1.0f;  /* holding 10 A: +10 A on the sensor is within the R band there (R / 2) */
+    rig_run(&r, WARM);
+    assert_no_dtc(&r);
+    r.offset = 10.0f;
+    for (k = 0; k < SECOND && (status(&r, EGRFW_DTC_CUR_SENSOR) & EGRFW_DTC_TF) == 0u; k++) {
+        rig_tick(&r);
+    }
+    /* the offset monitor's change test (8 ms debounce on the position task), not the band */
+    assert_true(k > 150 && k < 220);
+    assert_int_equal(r.d.off.deb.result, EGRFW_TEST_FAIL);
+    assert_int_not_equal(r.d.elec.sensor.result, EGRFW_TEST_FAIL);
+    rig_run(&r, 2);
+    assert_int_equal(r.d.out.reaction, EGRFW_REACT_OFF);
+}
+
+/* the bridge off at a still valve: the zero point judges the sensor even when an EMF travel
+ * from before is left (it cannot grow with no EMF observed); not with the position sensor failed */
+static int bridge_off_ticks_to_sensor_fault(rig_t *r, float offset_A, int max)
+{
+    int k;
+    r->o.bridge_on = 0u;
+    r->o.v_applied_V = 0.0f;
+    for (k = 1; k <= max; k++) {
+        r->o.i_meas_A = offset_A + 0.01f * (float)(k & 3);
+        r->o.pos_fresh = (uint8_t)(k % 10 == 0);
+        egrfw_diag_step(&r->d, &r->o);
+        if ((status(r, EGRFW_DTC_CUR_SENSOR) & EGRFW_DTC_TF) != 0u) {
+            return k;
+        }
+    }
+    return -1;
+}
+
+static void test_diag_zero_point_despite_a_travel_residue(void **state)
+{
+    rig_t r;
+    int n;
+    (void)state;
+    rig_init(&r);
+    rig_run(&r, WARM);
+    r.d.pos.travel_pct = 0.001f;  /* a hundredth of a count, left from pushing at a stop */
+    n = bridge_off_ticks_to_sensor_fault(&r, 3.0f, 1000);
+    assert_true(n > r.cfg.elec.off_n && n < r.cfg.elec.off_n + 150);  /* off_n, then the 5 ms debounce */
+    /* the same with the position sensor failed: its counts cannot tell a coasting valve */
+    rig_init(&r);
+    rig_run(&r, WARM);
+    r.d.pos.travel_pct = 0.001f;
+    r.d.pos.stuck.result = EGRFW_TEST_FAIL;
+    assert_int_equal(bridge_off_ticks_to_sensor_fault(&r, 3.0f, 1000), -1);
+    /* ... and with the bridge on a travel blocks the still tests as before */
+    rig_init(&r);
+    rig_run(&r, WARM);
+    r.d.pos.travel_pct = 0.001f;
+    r.v = 0.0f;
+    r.offset = 3.0f;
+    rig_run(&r, 1000);
+    assert_int_equal(status(&r, EGRFW_DTC_CUR_SENSOR) & EGRFW_DTC_TF, 0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_diag_init_names_the_field),
         cmocka_unit_test(test_diag_healthy_hold_sets_nothing),
+        cmocka_unit_test(test_diag_current_offset_step_at_a_still_valve),
+        cmocka_unit_test(test_diag_zero_point_despite_a_travel_residue),
         cmocka_unit_test(test_diag_position_sensor_open_is_latched_safe_state),
         cmocka_unit_test(test_diag_crank_dip_suspends_and_resumes_without_dtc),
         cmocka_unit_test(test_diag_thermal_derating),

@@ -3,7 +3,7 @@
  *
  * Every tick: the non-finite check, the electrical monitor, the current's I2t sum.
  * On position ticks (o->pos_fresh): supply, thermal derating, position sensor, end
- * stops, then the performance monitors (deviation, jam with its freeing retry,
+ * stops, the current sensor's offset step (offmon), then the performance monitors (deviation, jam with its freeing retry,
  * sticking, the setpoint input) and the cleaning routine.
  * Enable conditions and dependencies: the performance monitors run only with the supply
  * at or above perf_min_V, a position controller driving the bridge, outside the
@@ -25,6 +25,7 @@
 #include "egrfw/thermal.h"
 #include "egrfw/posmon.h"
 #include "egrfw/elecmon.h"
+#include "egrfw/offmon.h"
 #include "egrfw/supplymon.h"
 #include "egrfw/devmon.h"
 #include "egrfw/jammon.h"
@@ -35,6 +36,7 @@
 typedef struct {
     egrfw_posmon_cfg_t pos;      /* -: position sensor */
     egrfw_elecmon_cfg_t elec;    /* -: current sensor and motor circuit */
+    egrfw_offmon_cfg_t off;      /* -: current-sensor offset step, still valve (position task) */
     egrfw_supplymon_cfg_t supply;  /* -: supply voltage */
     egrfw_thermal_cfg_t winding; /* -: motor winding I2t */
     egrfw_thermal_cfg_t bridge;  /* -: H-bridge I2t */
@@ -76,6 +78,7 @@ typedef struct {
     const egrfw_diag_cfg_t *cfg;
     egrfw_posmon_t pos;
     egrfw_elecmon_t elec;
+    egrfw_offmon_t off;
     egrfw_supplymon_t supply;
     egrfw_thermal_t winding;
     egrfw_thermal_t bridge;
@@ -101,6 +104,8 @@ typedef struct {
     uint16_t i2_n;               /* ticks in i2_sum_A2 */
     egrfw_diag_frame_t frame;    /* the position part's observation */
     uint8_t react_due;           /* 1: the reaction is to be worked out afresh (a reset or a clear) */
+    uint8_t still_on;            /* 1: still for the electrical monitor with the bridge on (from the position part) */
+    uint8_t still_off;           /* 1: ... with the bridge off */
 } egrfw_diag_t;
 
 /* Fills cfg with the defaults for the default valve (20 kHz tick, 2 kHz position task). */
