@@ -20,6 +20,7 @@ set(EGRFW_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/src/prec_pulse.c
   ${CMAKE_CURRENT_SOURCE_DIR}/src/prec_gen.c
   ${CMAKE_CURRENT_SOURCE_DIR}/src/prec_hold.c
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/prec_adapt.c
   ${CMAKE_CURRENT_SOURCE_DIR}/src/precision.c
   ${CMAKE_CURRENT_SOURCE_DIR}/src/ctrl.c
   ${CMAKE_CURRENT_SOURCE_DIR}/src/ctrl_defaults.c
@@ -50,6 +51,7 @@ set(EGRFW_PUBLIC_HEADERS
   ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/prec_pulse.h
   ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/prec_gen.h
   ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/prec_hold.h
+  ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/prec_adapt.h
   ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/precision.h
   ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/diag_types.h
   ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/debounce.h

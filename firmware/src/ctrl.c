@@ -407,7 +407,9 @@ static void egrfw_ctrl_controller(egrfw_ctrl_t *c, const egrfw_inputs_t *in, flo
         c->ff_A = c->cfg->cascade.ff_enable ? egrfw_table_eval(&c->cfg->proposed.ff_open, sp) : 0.0f;
         c->i_ref_pos_A = egrfw_cascade_step(&c->cas, sp, c->pos_pct, in->speed_radps, c->ff_A);
     } else if (c->mode == EGRFW_MODE_PRECISION) {
+        egrfw_precision_sense(&c->prec, in->current_A);
         c->i_ref_pos_A = egrfw_precision_step(&c->prec, sp, c->pos_pct);
+        egrfw_diag_drift(&c->diag, egrfw_precision_drift(&c->prec));
         c->ff_A = egrfw_precision_ff(&c->prec);
         c->tlm.in_band = egrfw_precision_holding(&c->prec);
     } else if (EGRFW_ETB_PID && c->mode == EGRFW_MODE_ETB_PID) {

@@ -132,6 +132,17 @@
         .kin = {.n = 1u, .y = {1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f,
                                1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f,
                                1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f}},
+        .adapt = {
+            .rate = 0.3f,              /* a few motion starts per band and direction follow a change */
+            .brk_lo_rel = 0.6f,
+            .brk_hi_rel = 1.15f,       /* the drift bound: the default valve stops opening at x1.24 */
+            .spring_max_A = 0.5f,      /* within the hold's friction band */
+            .jump_max_A = 8.0f,        /* the MOVE's step to the law's current (>= 10 A) is no breakaway */
+            .sample_min_rel = 0.3f,
+            .still_n = 20u,            /* 10 ms standing */
+            .lag_n = 3u,               /* the counts show a breakaway ~1.5 ms late */
+            .window_n = 4u,
+        },
     },
     .etb = {  /* rusEFI's defaults (egrfw_etb_pid_cfg_default), 500 Hz = every 4th position task */
         .ts_s = 2.0e-3f,

@@ -423,6 +423,11 @@ void egrfw_diag_clear(egrfw_diag_t *d, uint8_t id)
     }
 }
 
+void egrfw_diag_drift(egrfw_diag_t *d, uint8_t drift)
+{
+    egrfw_stickmon_drift(&d->stick, drift);
+}
+
 void egrfw_diag_save(const egrfw_diag_t *d, egrfw_diag_nvm_t *nvm)
 {
     egrfw_dtc_save(&d->dtc, &nvm->dtc);

@@ -59,6 +59,9 @@ static int32_t egrfw_precision_init_blocks(egrfw_precision_t *p, const egrfw_pre
     if (r == EGRFW_OK) {
         r = PREC_IN(hold, egrfw_prec_hold_init(&p->hold, &cfg->hold));
     }
+    if (r == EGRFW_OK) {
+        r = PREC_IN(adapt, egrfw_prec_adapt_init(&p->adapt, &cfg->adapt, &cfg->breakaway));
+    }
     return r;
 }
 
@@ -88,12 +91,14 @@ void egrfw_precision_reset(egrfw_precision_t *p)
     egrfw_prec_pulse_reset(&p->pulse);
     egrfw_prec_gen_reset(&p->gen);
     egrfw_prec_hold_reset(&p->hold);
+    egrfw_prec_adapt_reset(&p->adapt);
     p->x_est = 0.0f;
     p->e = 0.0f;
     p->ref_last = 0.0f;
     p->kin_ref = 0.0f;
     p->ff_A = 0.0f;
     p->i_ref = 0.0f;
+    p->i_meas_A = 0.0f;
     p->pulses = 0u;
     p->phase = EGRFW_PREC_SETTLE;
     p->started = 0u;
@@ -105,6 +110,7 @@ void egrfw_precision_forget(egrfw_precision_t *p)
     egrfw_prec_pulse_forget(&p->pulse);
     egrfw_prec_inertia_forget(&p->inertia);
     egrfw_prec_lag_forget(&p->lag);
+    egrfw_prec_adapt_forget(&p->adapt);
 }
 
 void egrfw_precision_save(const egrfw_precision_t *p, egrfw_prec_learned_t *out)
@@ -113,6 +119,7 @@ void egrfw_precision_save(const egrfw_precision_t *p, egrfw_prec_learned_t *out)
     out->pulse = *egrfw_prec_pulse_learned(&p->pulse);
     out->inertia = *egrfw_prec_inertia_learned(&p->inertia);
     out->lag = *egrfw_prec_lag_learned(&p->lag);
+    out->adapt = *egrfw_prec_adapt_learned(&p->adapt);
 }
 
 #define LEARNED_IN(member, r) EGRFW_IN(egrfw_prec_learned_t, member, (r))
@@ -124,22 +131,32 @@ int32_t egrfw_precision_restore(egrfw_precision_t *p, const egrfw_prec_learned_t
     const int32_t r_pulse = LEARNED_IN(pulse, egrfw_prec_pulse_restore(&p->pulse, &in->pulse));
     const int32_t r_inertia = LEARNED_IN(inertia, egrfw_prec_inertia_restore(&p->inertia, &in->inertia));
     const int32_t r_lag = LEARNED_IN(lag, egrfw_prec_lag_restore(&p->lag, &in->lag));
+    const int32_t r_adapt = LEARNED_IN(adapt, egrfw_prec_adapt_restore(&p->adapt, &in->adapt));
     if (r_brk != EGRFW_OK) {
         return r_brk;
     }
     if (r_pulse != EGRFW_OK) {
         return r_pulse;
     }
-    return (r_inertia != EGRFW_OK) ? r_inertia : r_lag;
+    if (r_inertia != EGRFW_OK) {
+        return r_inertia;
+    }
+    return (r_lag != EGRFW_OK) ? r_lag : r_adapt;
 }
 
-/* The spring current half-way between the two directions (SETTLE, PULSE, HOLD). */
-static float egrfw_prec_elastic(const egrfw_precision_t *p, float x)
+/* The calibrated spring current half-way between the two directions. */
+static float egrfw_prec_elastic_cal(const egrfw_precision_t *p, float x)
 {
     if (p->elastic_mean) {
         return egrfw_table_at(&p->elastic, x);
     }
     return 0.5f * (egrfw_table_at(&p->ff_open, x) + egrfw_table_at(&p->ff_close, x));
+}
+
+/* ... with the learned spring correction (SETTLE, PULSE, HOLD). */
+static float egrfw_prec_elastic(const egrfw_precision_t *p, float x)
+{
+    return egrfw_prec_elastic_cal(p, x) + egrfw_prec_adapt_spring(&p->adapt, x);
 }
 
 /* The first step after reset: the valve taken as standing, the set point as new. */
@@ -187,7 +204,8 @@ static float egrfw_prec_move(egrfw_precision_t *p, float pos_pct)
     const float ae = egrfw_prec_absf(p->e);
     const float s = (p->e >= 0.0f) ? 1.0f : -1.0f;
     const uint8_t dir = (uint8_t)(s < 0.0f);
-    const float ff = egrfw_table_at((s > 0.0f) ? &p->ff_open : &p->ff_close, p->x_est);
+    const float ff = egrfw_table_at((s > 0.0f) ? &p->ff_open : &p->ff_close, p->x_est) +
+                     egrfw_prec_adapt_spring(&p->adapt, p->x_est);
     const float kx = egrfw_prec_approach_kin(&p->approach, egrfw_table_at(&p->kin, p->x_est));
     /* lag-free from the back-EMF observer once it runs, else from the counts */
     const float vs = egrfw_prec_emf_valid(&p->emf) ? egrfw_prec_emf_speed(&p->emf, kx) : egrfw_prec_speed_v(&p->speed);
@@ -196,8 +214,10 @@ static float egrfw_prec_move(egrfw_precision_t *p, float pos_pct)
     float u = 0.0f;
     float i;
     if (!leave) {
+        /* the Coulomb compensation scaled by the direction's learned breakaway ratio */
         u = egrfw_prec_approach_step(&p->approach, s, ae, ff, p->kin_ref, kx, vs,
-                                     egrfw_prec_inertia_jk(&p->inertia));
+                                     egrfw_prec_inertia_jk(&p->inertia)) +
+            s * c->approach.coulomb_A * (egrfw_prec_adapt_ratio(&p->adapt, dir) - 1.0f);
     }
     egrfw_prec_learn_move(p, s, ff, vs, kx, pos_pct);
     /* leaving, the preload's current is not used: only what it learns on a breakaway */
@@ -288,6 +308,11 @@ float egrfw_precision_step(egrfw_precision_t *p, float ref_pct, float pos_pct)
         egrfw_prec_start(p, ref_pct, pos_pct);
     }
     egrfw_prec_speed_step(&p->speed, pos_pct);
+    if (egrfw_prec_adapt_step(&p->adapt, pos_pct, p->i_meas_A, 1u)) {
+        egrfw_prec_adapt_take(&p->adapt, egrfw_prec_elastic_cal(p, egrfw_prec_adapt_still_pct(&p->adapt)));
+    } else {
+        egrfw_prec_adapt_take(&p->adapt, 0.0f);
+    }
     p->x_est = pos_pct + egrfw_prec_lag_s(&p->lag) * egrfw_prec_speed_v(&p->speed);
     p->e = ref_pct - p->x_est;
     if (ref_pct != p->ref_last) {
@@ -312,4 +337,6 @@ void egrfw_precision_publish(const egrfw_precision_t *p, egrfw_telemetry_t *t)
     t->prec_jk_A_per_pct_s2 = egrfw_prec_inertia_jk(&p->inertia);
     t->prec_lag_s = egrfw_prec_lag_s(&p->lag);
     t->prec_pulses = p->pulses;
+    t->prec_adapt_open_rel = egrfw_prec_adapt_ratio(&p->adapt, EGRFW_DIR_OPEN);
+    t->prec_adapt_close_rel = egrfw_prec_adapt_ratio(&p->adapt, EGRFW_DIR_CLOSE);
 }

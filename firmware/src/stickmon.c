@@ -43,6 +43,7 @@ void egrfw_stickmon_reset(egrfw_stickmon_t *m)
     m->head = 0u;
     m->have_last = 0u;
     m->result = EGRFW_TEST_NONE;
+    m->drift = 0u;
 }
 
 /* a motion start after a still spell: learn the breakaway of its direction */
@@ -65,7 +66,7 @@ static void egrfw_stickmon_judge(egrfw_stickmon_t *m)
 {
     const egrfw_stickmon_cfg_t *c = m->cfg;
     const float brk = egrfw_maxf(m->learned.brk_A[0], m->learned.brk_A[1]);
-    if (brk > c->warn_ratio * c->brk_nom_A) {
+    if (m->drift || brk > c->warn_ratio * c->brk_nom_A) {
         m->result = EGRFW_TEST_FAIL;
     } else if (brk < c->heal_ratio * c->brk_nom_A) {
         m->result = EGRFW_TEST_PASS;

@@ -120,6 +120,9 @@ void egrfw_diag_step(egrfw_diag_t *d, const egrfw_diag_obs_t *o);
 void egrfw_diag_request_cleaning(egrfw_diag_t *d);
 /* Clear request (one id of dtc_table.h, or EGRFW_DTC_ALL): memory and latched reaction. */
 void egrfw_diag_clear(egrfw_diag_t *d, uint8_t id);
+/* The position controller's adaptation: 1 while its learned friction is at its drift bound
+ * (the sticking monitor fails). */
+void egrfw_diag_drift(egrfw_diag_t *d, uint8_t drift);
 void egrfw_diag_save(const egrfw_diag_t *d, egrfw_diag_nvm_t *nvm);
 /* Returns EGRFW_OK or 1 + the offset in egrfw_diag_nvm_t of the first bad field (nothing restored). */
 int32_t egrfw_diag_restore(egrfw_diag_t *d, const egrfw_diag_nvm_t *nvm);

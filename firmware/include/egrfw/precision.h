@@ -21,6 +21,7 @@
 #include "egrfw/prec_pulse.h"
 #include "egrfw/prec_gen.h"
 #include "egrfw/prec_hold.h"
+#include "egrfw/prec_adapt.h"
 #include "egrfw/telemetry.h"
 
 typedef struct {
@@ -36,6 +37,7 @@ typedef struct {
     egrfw_table_cfg_t ff_open;            /* A vs %: spring current vs position, opening */
     egrfw_table_cfg_t ff_close;           /* A vs %: spring current vs position, closing */
     egrfw_table_cfg_t kin;                /* 1 vs %: kinematic gain d%/dtheta vs position, relative (max 1) */
+    egrfw_prec_adapt_cfg_t adapt;         /* friction and spring adaptation, learned */
 } egrfw_precision_cfg_t;
 
 /* What precision learns: kept across resets, saved and restored as one part of the NVM. */
@@ -44,6 +46,7 @@ typedef struct {
     egrfw_prec_pulse_learned_t pulse;
     egrfw_prec_inertia_learned_t inertia;
     egrfw_prec_lag_learned_t lag;
+    egrfw_prec_adapt_learned_t adapt;
 } egrfw_prec_learned_t;
 
 typedef struct {
@@ -57,6 +60,7 @@ typedef struct {
     egrfw_prec_pulse_t pulse;
     egrfw_prec_gen_t gen;
     egrfw_prec_hold_t hold;
+    egrfw_prec_adapt_t adapt;
     egrfw_table_t ff_open;       /* the tables of the config, prepared at init */
     egrfw_table_t ff_close;
     egrfw_table_t kin;
@@ -68,6 +72,7 @@ typedef struct {
     float kin_ref;               /* 1: kinematic gain at ref_last (the table's, once per set point) */
     float ff_A;                  /* A: spring feed-forward of the last step */
     float i_ref;                 /* A: current reference of the last step */
+    float i_meas_A;              /* A: measured current at this step (egrfw_precision_sense) */
     uint32_t pulses;             /* pulses fired since reset */
     uint8_t phase;               /* EGRFW_PREC_* */
     uint8_t started;             /* 0 until the first step */
@@ -82,9 +87,19 @@ void egrfw_precision_reset(egrfw_precision_t *p);
 /* The learned values back to the calibration. */
 void egrfw_precision_forget(egrfw_precision_t *p);
 void egrfw_precision_save(const egrfw_precision_t *p, egrfw_prec_learned_t *out);
-/* Takes each part (breakaway, pulse, inertia, lag) whose values the learner could reach;
+/* Takes each part (breakaway, pulse, inertia, lag, adaptation) whose values the learner could reach;
  * EGRFW_OK, or 1 + offsetof(egrfw_prec_learned_t, the first refused field). */
 int32_t egrfw_precision_restore(egrfw_precision_t *p, const egrfw_prec_learned_t *in);
+/* The measured current of this position sample, before egrfw_precision_step (the adaptation's). */
+static inline void egrfw_precision_sense(egrfw_precision_t *p, float i_meas_A)
+{
+    p->i_meas_A = i_meas_A;
+}
+/* 1: the learned friction drifted to its bound (the sticking-valve monitor's input) */
+static inline uint8_t egrfw_precision_drift(const egrfw_precision_t *p)
+{
+    return egrfw_prec_adapt_drift(&p->adapt);
+}
 /* Position task (every hw.ts_s). Returns i_ref in A. */
 float egrfw_precision_step(egrfw_precision_t *p, float ref_pct, float pos_pct);
 /* Pulse generator, every tick: vb_V the supply as the current loop divides by it. Returns 1

@@ -40,6 +40,7 @@ typedef struct {
     uint8_t head;                /* next slot of hist */
     uint8_t have_last;           /* 1: last_adc is valid */
     uint8_t result;              /* EGRFW_TEST_FAIL: sticking */
+    uint8_t drift;               /* 1: the controller's adaptation has its learned friction at its bound */
 } egrfw_stickmon_t;
 
 /* Validates cfg; learned values at nominal. */
@@ -48,6 +49,12 @@ int32_t egrfw_stickmon_init(egrfw_stickmon_t *m, const egrfw_stickmon_cfg_t *cfg
 void egrfw_stickmon_reset(egrfw_stickmon_t *m);
 /* spring_A: NaN if not calibrated (no learning); enable: performance conditions hold. */
 void egrfw_stickmon_step(egrfw_stickmon_t *m, uint16_t adc, float i_meas_A, float spring_A, uint8_t enable);
+/* The controller's adaptation: drift 1 while its learned friction sits at its bound (a
+ * sticking valve, judged with the monitor's own estimate; 0 heals it as that does). */
+static inline void egrfw_stickmon_drift(egrfw_stickmon_t *m, uint8_t drift)
+{
+    m->drift = drift;
+}
 void egrfw_stickmon_save(const egrfw_stickmon_t *m, egrfw_stickmon_nvm_t *nvm);
 /* Returns EGRFW_OK or 1 + the offset in egrfw_stickmon_nvm_t of the bad value (kept out). */
 int32_t egrfw_stickmon_restore(egrfw_stickmon_t *m, const egrfw_stickmon_nvm_t *nvm);

@@ -1,0 +1,91 @@
+/* egrfw/prec_adapt.h - precision's online adaptation of the friction and the spring, every
+ * position sample.
+ *
+ * When the counts change after still_n still samples, the largest current above the
+ * calibrated elastic spring over the window_n samples that end lag_n samples before the
+ * change (the counts show motion late) is a breakaway of that direction at that position,
+ * unless it was reached by a step of more than jump_max_A (a controller's step: the valve
+ * went at some unknown current below it). Each such sample moves the learned breakaway of
+ * its direction and position band by `rate` towards it, within [brk_lo_rel, brk_hi_rel] x
+ * the end-of-line calibration of that direction. What it gives the controller:
+ *   - the spring correction of a band, the antisymmetric part of the two directions'
+ *     breakaways against their calibration ((d_open - d_close) / 2, within +-spring_max_A),
+ *     interpolated between the band centres: added to both spring feed-forward tables;
+ *   - the breakaway ratio of a direction (its bands' mean over the calibration): scales the
+ *     Coulomb compensation and the breakaway floor;
+ *   - drift: a band in which both directions sit at brk_hi_rel (the symmetric part, soot and
+ *     varnish, at its bound): the sticking-valve DTC's input. The learned values stay there.
+ */
+#ifndef EGRFW_PREC_ADAPT_H
+#define EGRFW_PREC_ADAPT_H
+
+#include <stdint.h>
+#include "egrfw/prec_hw.h"
+#include "egrfw/prec_brk.h"
+
+#define EGRFW_ADAPT_BANDS 4   /* position bands of 25 % */
+#define EGRFW_ADAPT_HIST 8    /* position samples of current kept (a power of two) */
+
+typedef struct {
+    float rate;            /* 1: weight of one breakaway sample (0.3), (0, 1] */
+    float brk_lo_rel;      /* 1: learned breakaway at least this x calibration (0.6), (0, 1] */
+    float brk_hi_rel;      /* 1: ... at most this x calibration, the drift bound (1.15), >= 1 */
+    float spring_max_A;    /* A: bound of the spring correction of a band (1), >= 0 */
+    float jump_max_A;      /* A: a window maximum reached by a larger one-sample step is no sample (8), > 0 */
+    float sample_min_rel;  /* 1: a sample below this x calibration is no breakaway (0.3), >= 0 */
+    uint8_t still_n;       /* samples: still samples before a count change that counts (20), >= 1 */
+    uint8_t lag_n;         /* samples: the window ends this many before the count change (3), 0..3 */
+    uint8_t window_n;      /* samples: the window's length (4), 1..4 */
+} egrfw_prec_adapt_cfg_t;
+
+/* Learned (kept across resets, saved in NVM). */
+typedef struct {
+    float open_A[EGRFW_ADAPT_BANDS];   /* A: breakaway above the elastic spring, opening, per band: in [lo, hi] x open_A */
+    float close_A[EGRFW_ADAPT_BANDS];  /* A: closing, in [lo, hi] x close_A */
+} egrfw_prec_adapt_learned_t;
+
+typedef struct {
+    const egrfw_prec_adapt_cfg_t *cfg;
+    const egrfw_prec_brk_cfg_t *cal;   /* the calibrated breakaways (open_A, close_A) */
+    egrfw_prec_adapt_learned_t learned;
+    float hist[EGRFW_ADAPT_HIST];      /* A: measured current of the last samples (0 when not finite) */
+    float pos_last_pct;                /* %: measured position of the last sample */
+    float still_pct;                   /* %: where the valve stood before the last count change */
+    uint8_t head;                      /* the slot of this sample */
+    uint8_t pending;                   /* 1: this sample is a motion start to learn from (egrfw_prec_adapt_take) */
+    uint8_t opening;                   /* 1: the last count change opened */
+    uint8_t still;                     /* still samples before this one (saturates) */
+    uint8_t samples;                   /* breakaway samples taken since reset (saturates) */
+} egrfw_prec_adapt_t;
+
+/* EGRFW_OK or 1 + offsetof(egrfw_prec_adapt_cfg_t, failing field). Starts from the calibration. */
+int32_t egrfw_prec_adapt_init(egrfw_prec_adapt_t *a, const egrfw_prec_adapt_cfg_t *cfg,
+                              const egrfw_prec_brk_cfg_t *cal);
+void egrfw_prec_adapt_reset(egrfw_prec_adapt_t *a);   /* transient state only */
+void egrfw_prec_adapt_forget(egrfw_prec_adapt_t *a);  /* learned values back to the calibration */
+/* EGRFW_OK (taken) or 1 + offsetof(egrfw_prec_adapt_learned_t, first value outside its
+ * bounds or not finite) (refused, nothing taken). */
+int32_t egrfw_prec_adapt_restore(egrfw_prec_adapt_t *a, const egrfw_prec_adapt_learned_t *l);
+/* One position sample, in two parts (the spring is looked up only at a motion start):
+ * step with pos_pct measured, i_A the measured current, learn (0 holds the learning, the
+ * still spell starts over); returns 1 when this sample starts a motion to learn from, then
+ * take's elastic_A is the calibrated elastic spring at egrfw_prec_adapt_still_pct. take
+ * ends the sample, every sample. */
+uint8_t egrfw_prec_adapt_step(egrfw_prec_adapt_t *a, float pos_pct, float i_A, uint8_t learn);
+void egrfw_prec_adapt_take(egrfw_prec_adapt_t *a, float elastic_A);
+static inline float egrfw_prec_adapt_still_pct(const egrfw_prec_adapt_t *a)
+{
+    return a->still_pct;
+}
+/* A: the spring correction at x_pct (both directions) */
+float egrfw_prec_adapt_spring(const egrfw_prec_adapt_t *a, float x_pct);
+/* 1: the learned breakaway of direction dir over its calibration, the mean of its bands */
+float egrfw_prec_adapt_ratio(const egrfw_prec_adapt_t *a, uint8_t dir);
+/* 1: a band's symmetric drift is at its bound */
+uint8_t egrfw_prec_adapt_drift(const egrfw_prec_adapt_t *a);
+static inline const egrfw_prec_adapt_learned_t *egrfw_prec_adapt_learned(const egrfw_prec_adapt_t *a)
+{
+    return &a->learned;
+}
+
+#endif /* EGRFW_PREC_ADAPT_H */

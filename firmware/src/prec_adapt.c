@@ -1,0 +1,188 @@
+#include "egrfw/prec_adapt.h"
+#include "egrfw_check.h"
+#include "egrfw_util.h"
+#include "prec_math.h"
+
+#define AD_OFF(f) ((uint16_t)offsetof(egrfw_prec_adapt_cfg_t, f))
+
+static const egrfw_range_t adapt_ranges[] = {
+    {AD_OFF(rate), EGRFW_LO_OPEN, EGRFW_V_0, EGRFW_V_1},
+    {AD_OFF(brk_lo_rel), EGRFW_LO_OPEN, EGRFW_V_0, EGRFW_V_1},
+    {AD_OFF(brk_hi_rel), 0u, EGRFW_V_1, EGRFW_V_10},
+    {AD_OFF(spring_max_A), 0u, EGRFW_V_0, EGRFW_V_BIG},
+    {AD_OFF(jump_max_A), EGRFW_LO_OPEN, EGRFW_V_0, EGRFW_V_BIG},
+    {AD_OFF(sample_min_rel), 0u, EGRFW_V_0, EGRFW_V_BIG},
+    {AD_OFF(still_n), EGRFW_U8, 1u, 255u},
+    {AD_OFF(lag_n), EGRFW_U8, 0u, 3u},
+    {AD_OFF(window_n), EGRFW_U8, 1u, 4u},
+};
+
+#define AD_MASK (EGRFW_ADAPT_HIST - 1u)
+
+int32_t egrfw_prec_adapt_init(egrfw_prec_adapt_t *a, const egrfw_prec_adapt_cfg_t *cfg,
+                              const egrfw_prec_brk_cfg_t *cal)
+{
+    const int32_t r = egrfw_check_ranges(cfg, adapt_ranges, EGRFW_NROWS(adapt_ranges));
+    if (r != EGRFW_OK) {
+        return r;
+    }
+    a->cfg = cfg;
+    a->cal = cal;
+    egrfw_prec_adapt_forget(a);
+    egrfw_prec_adapt_reset(a);
+    return EGRFW_OK;
+}
+
+void egrfw_prec_adapt_reset(egrfw_prec_adapt_t *a)
+{
+    uint8_t k;
+    for (k = 0u; k < EGRFW_ADAPT_HIST; k++) {
+        a->hist[k] = 0.0f;
+    }
+    a->pos_last_pct = 0.0f;
+    a->still_pct = 0.0f;
+    a->head = 0u;
+    a->pending = 0u;
+    a->opening = 0u;
+    a->still = 0u;
+    a->samples = 0u;
+}
+
+void egrfw_prec_adapt_forget(egrfw_prec_adapt_t *a)
+{
+    uint8_t b;
+    for (b = 0u; b < EGRFW_ADAPT_BANDS; b++) {
+        a->learned.open_A[b] = a->cal->open_A;
+        a->learned.close_A[b] = a->cal->close_A;
+    }
+}
+
+static uint8_t egrfw_prec_adapt_ok(const egrfw_prec_adapt_t *a, float x, float cal)
+{
+    return egrfw_in_range(x, a->cfg->brk_lo_rel * cal, a->cfg->brk_hi_rel * cal);
+}
+
+int32_t egrfw_prec_adapt_restore(egrfw_prec_adapt_t *a, const egrfw_prec_adapt_learned_t *l)
+{
+    uint8_t b;
+    for (b = 0u; b < EGRFW_ADAPT_BANDS; b++) {
+        if (!egrfw_prec_adapt_ok(a, l->open_A[b], a->cal->open_A)) {
+            return (int32_t)(1u + offsetof(egrfw_prec_adapt_learned_t, open_A) + b * sizeof(float));
+        }
+        if (!egrfw_prec_adapt_ok(a, l->close_A[b], a->cal->close_A)) {
+            return (int32_t)(1u + offsetof(egrfw_prec_adapt_learned_t, close_A) + b * sizeof(float));
+        }
+    }
+    a->learned = *l;
+    return EGRFW_OK;
+}
+
+static uint8_t egrfw_prec_adapt_band(float x_pct)
+{
+    const float u = x_pct * (0.01f * (float)EGRFW_ADAPT_BANDS);
+    return (u > 0.0f) ? (uint8_t)egrfw_minf(u, (float)(EGRFW_ADAPT_BANDS - 1u)) : 0u;
+}
+
+/* The window's largest current in direction s, its one-sample rise in *jump_A. */
+static float egrfw_prec_adapt_peak(const egrfw_prec_adapt_t *a, float s, float *jump_A)
+{
+    const egrfw_prec_adapt_cfg_t *c = a->cfg;
+    float peak = -1.0e30f;
+    uint8_t k;
+    for (k = 0u; k < c->window_n; k++) {
+        const uint8_t at = (uint8_t)((uint32_t)a->head + EGRFW_ADAPT_HIST - c->lag_n - k) & AD_MASK;
+        const float i = s * a->hist[at];
+        if (i > peak) {
+            peak = i;
+            *jump_A = i - s * a->hist[(uint8_t)(at + AD_MASK) & AD_MASK];
+        }
+    }
+    return peak;
+}
+
+/* a motion start: learn the breakaway of its direction in the band the valve stood in */
+static void egrfw_prec_adapt_learn(egrfw_prec_adapt_t *a, uint8_t opening, float elastic_A)
+{
+    const egrfw_prec_adapt_cfg_t *c = a->cfg;
+    const float s = opening ? 1.0f : -1.0f;
+    const float cal = opening ? a->cal->open_A : a->cal->close_A;
+    const uint8_t band = egrfw_prec_adapt_band(a->still_pct);
+    float *b = opening ? &a->learned.open_A[band] : &a->learned.close_A[band];
+    float jump = 0.0f;
+    const float brk = egrfw_prec_adapt_peak(a, s, &jump) - s * elastic_A;
+    if (jump <= c->jump_max_A && brk >= c->sample_min_rel * cal) {
+        *b = egrfw_clampf(*b + c->rate * (brk - *b), c->brk_lo_rel * cal, c->brk_hi_rel * cal);
+        a->samples = (uint8_t)(a->samples + (a->samples < 255u));
+    }
+}
+
+uint8_t egrfw_prec_adapt_step(egrfw_prec_adapt_t *a, float pos_pct, float i_A, uint8_t learn)
+{
+    const uint8_t ok = (uint8_t)(learn && egrfw_isfinite(i_A));
+    a->hist[a->head] = ok ? egrfw_clampf(i_A, -1.0e4f, 1.0e4f) : 0.0f;
+    a->pending = 0u;
+    if (pos_pct != a->pos_last_pct) {
+        a->pending = (uint8_t)(ok && a->still >= a->cfg->still_n);
+        a->opening = (uint8_t)(pos_pct > a->pos_last_pct);
+        a->still_pct = a->pos_last_pct;
+        a->still = 0u;
+    } else {
+        a->still = (uint8_t)(a->still + (a->still < 255u));
+    }
+    if (!ok) {
+        a->still = 0u;  /* a breakaway needs a still spell seen whole */
+    }
+    a->pos_last_pct = pos_pct;
+    return a->pending;
+}
+
+void egrfw_prec_adapt_take(egrfw_prec_adapt_t *a, float elastic_A)
+{
+    if (a->pending && egrfw_isfinite(elastic_A)) {
+        egrfw_prec_adapt_learn(a, a->opening, elastic_A);
+    }
+    a->pending = 0u;
+    a->head = (uint8_t)((a->head + 1u) & AD_MASK);
+}
+
+static float egrfw_prec_adapt_band_spring(const egrfw_prec_adapt_t *a, uint8_t b)
+{
+    const float d = 0.5f * ((a->learned.open_A[b] - a->cal->open_A) - (a->learned.close_A[b] - a->cal->close_A));
+    return egrfw_clampf(d, -a->cfg->spring_max_A, a->cfg->spring_max_A);
+}
+
+float egrfw_prec_adapt_spring(const egrfw_prec_adapt_t *a, float x_pct)
+{
+    /* linear between the band centres, constant beyond the outer ones */
+    const float u = egrfw_clampf(x_pct * (0.01f * (float)EGRFW_ADAPT_BANDS) - 0.5f, 0.0f,
+                                 (float)(EGRFW_ADAPT_BANDS - 1u));
+    const uint8_t k = (uint8_t)egrfw_minf(u, (float)(EGRFW_ADAPT_BANDS - 2u));
+    const float lo = egrfw_prec_adapt_band_spring(a, k);
+    return lo + (egrfw_prec_adapt_band_spring(a, (uint8_t)(k + 1u)) - lo) * (u - (float)k);
+}
+
+float egrfw_prec_adapt_ratio(const egrfw_prec_adapt_t *a, uint8_t dir)
+{
+    const float *v = (dir == EGRFW_DIR_CLOSE) ? a->learned.close_A : a->learned.open_A;
+    const float cal = (dir == EGRFW_DIR_CLOSE) ? a->cal->close_A : a->cal->open_A;
+    float sum = 0.0f;
+    uint8_t b;
+    for (b = 0u; b < EGRFW_ADAPT_BANDS; b++) {
+        sum += v[b];
+    }
+    return (cal > 0.0f) ? sum / ((float)EGRFW_ADAPT_BANDS * cal) : 1.0f;
+}
+
+uint8_t egrfw_prec_adapt_drift(const egrfw_prec_adapt_t *a)
+{
+    const float hi = a->cfg->brk_hi_rel;
+    uint8_t b;
+    for (b = 0u; b < EGRFW_ADAPT_BANDS; b++) {
+        /* (a zero calibration gives no drift) */
+        if (a->learned.open_A[b] > 0.0f && a->learned.close_A[b] > 0.0f && a->learned.open_A[b] >= hi * a->cal->open_A &&
+            a->learned.close_A[b] >= hi * a->cal->close_A) {
+            return 1u;
+        }
+    }
+    return 0u;
+}
