@@ -1,0 +1,216 @@
+#include "test_util.h"
+#include "egrfw/prec_adapt.h"
+
+/* rate, lo, hi, spring_max, jump_max, sample_min, still_n, lag_n, window_n */
+static const egrfw_prec_adapt_cfg_t good = {0.5f, 0.5f, 1.5f, 1.0f, 3.0f, 0.3f, 3u, 1u, 2u};
+/* the calibrated breakaways: opening 10 A, closing 8 A (the rest unused here) */
+static const egrfw_prec_brk_cfg_t cal = {10.0f, 8.0f, 2000.0f, 0.3f, 2.0e-3f, 0.5f, 2.0f};
+
+static int32_t init_adapt(const void *cfg)
+{
+    egrfw_prec_adapt_t a;
+    return egrfw_prec_adapt_init(&a, (const egrfw_prec_adapt_cfg_t *)cfg, &cal);
+}
+
+#define AD(f) offsetof(egrfw_prec_adapt_cfg_t, f)
+
+static void test_adapt_init_bounds(void **state)
+{
+    const t_bound_t rows[] = {
+        {AD(rate), 0.0f, 1.0f, T_LO_OPEN, 0, 0},
+        {AD(brk_lo_rel), 0.0f, 1.0f, T_LO_OPEN, 0, 0},
+        {AD(brk_hi_rel), 1.0f, 10.0f, 0, 0, 0},
+        {AD(spring_max_A), 0.0f, 0.0f, T_NO_HI, 0, 0},
+        {AD(jump_max_A), 0.0f, 0.0f, T_LO_OPEN | T_NO_HI, 0, 0},
+        {AD(sample_min_rel), 0.0f, 0.0f, T_NO_HI, 0, 0},
+        {AD(still_n), 1.0f, 255.0f, T_U8, 0, 0},
+        {AD(lag_n), 0.0f, 3.0f, T_U8, 0, 0},
+        {AD(window_n), 1.0f, 4.0f, T_U8, 0, 0},
+    };
+    (void)state;
+    t_bounds(init_adapt, &good, sizeof good, rows, sizeof rows / sizeof rows[0], 0);
+}
+
+/* one position sample; elastic_A the spring the caller looks up at a motion start */
+static uint8_t feed(egrfw_prec_adapt_t *a, float pos, float i, float elastic_A)
+{
+    const uint8_t due = egrfw_prec_adapt_step(a, pos, i, 1u);
+    egrfw_prec_adapt_take(a, due ? elastic_A : 0.0f);
+    return due;
+}
+
+/* still at pos for n samples with the current of each in i[], then a count change */
+static uint8_t spell(egrfw_prec_adapt_t *a, float pos, const float *i, int n, float pos_next, float i_next,
+                     float elastic_A)
+{
+    int k;
+    for (k = 0; k < n; k++) {
+        assert_int_equal(feed(a, pos, i[k], elastic_A), (k == 0) ? a->pending : 0u);
+    }
+    return feed(a, pos_next, i_next, elastic_A);
+}
+
+static void start(egrfw_prec_adapt_t *a, const egrfw_prec_adapt_cfg_t *c)
+{
+    assert_int_equal(egrfw_prec_adapt_init(a, c, &cal), EGRFW_OK);
+    (void)feed(a, 30.0f, 0.0f, 0.0f);  /* the first sample: a count change from 0 %, no spell before */
+}
+
+/* opening after a still spell: the window's peak above the elastic spring, learned by rate
+ * in the band the valve stood in (30 %: band 1); the other bands and direction kept */
+static void test_adapt_learns_an_opening_breakaway(void **state)
+{
+    egrfw_prec_adapt_t a;
+    const float ramp[] = {0.0f, 8.0f, 9.0f, 10.0f};
+    (void)state;
+    start(&a, &good);
+    /* window: the 2 samples ending 1 before the change: {9, 10}, peak 10 reached by +1 A */
+    assert_int_equal(spell(&a, 30.0f, ramp, 4, 30.1f, 11.0f, 2.0f), 1u);
+    ASSERT_NEAR(a.learned.open_A[1], 10.0f + 0.5f * (8.0f - 10.0f), 1e-6f);
+    ASSERT_NEAR(a.learned.open_A[0], 10.0f, 0.0f);
+    ASSERT_NEAR(a.learned.close_A[1], 8.0f, 0.0f);
+    assert_int_equal(a.samples, 1u);
+    ASSERT_NEAR(egrfw_prec_adapt_ratio(&a, EGRFW_DIR_OPEN), (3.0f * 10.0f + 9.0f) / 40.0f, 1e-6f);
+    ASSERT_NEAR(egrfw_prec_adapt_ratio(&a, EGRFW_DIR_CLOSE), 1.0f, 1e-6f);
+}
+
+/* closing: the current below the spring counts; band 3 at the top end, band 0 at and below 0 */
+static void test_adapt_learns_a_closing_breakaway_and_bands(void **state)
+{
+    egrfw_prec_adapt_t a;
+    const float down[] = {0.0f, -6.0f, -7.0f, -8.0f};
+    (void)state;
+    start(&a, &good);
+    /* window {-7, -8}: 9 A below a spring of 1 A */
+    assert_int_equal(spell(&a, 100.0f, down, 4, 99.9f, -9.0f, 1.0f), 1u);
+    ASSERT_NEAR(a.learned.close_A[3], 8.0f + 0.5f * (9.0f - 8.0f), 1e-6f);
+    assert_int_equal(spell(&a, -1.0f, down, 4, -1.1f, -9.0f, -2.0f), 1u);  /* 6 A below -2 A */
+    ASSERT_NEAR(a.learned.close_A[0], 8.0f + 0.5f * (6.0f - 8.0f), 1e-6f);
+    assert_int_equal(a.samples, 2u);
+}
+
+/* no sample: a spell shorter than still_n, a step larger than jump_max_A, a breakaway below
+ * sample_min_rel x calibration, a non-finite current (the spell starts over), learn 0, a
+ * non-finite spring */
+static void test_adapt_refuses_what_is_no_breakaway(void **state)
+{
+    egrfw_prec_adapt_t a;
+    const float ramp[] = {0.0f, 8.0f, 9.0f, 10.0f};
+    const float step[] = {0.0f, 0.0f, 0.0f, 10.0f};
+    const float small[] = {0.0f, 1.0f, 1.5f, 2.0f};
+    const float nan_in[] = {0.0f, 8.0f, t_nanf(), 10.0f};
+    (void)state;
+    start(&a, &good);
+    assert_int_equal(spell(&a, 30.0f, ramp, 2, 30.1f, 11.0f, 0.0f), 0u);   /* 2 still samples only */
+    assert_int_equal(spell(&a, 30.1f, step, 4, 30.2f, 11.0f, 0.0f), 1u);   /* the peak by a 10 A step */
+    assert_int_equal(spell(&a, 30.2f, small, 4, 30.3f, 3.0f, 0.0f), 1u);   /* 2 A < 0.3 x 10 */
+    assert_int_equal(spell(&a, 30.3f, nan_in, 4, 30.4f, 11.0f, 0.0f), 0u); /* 1 still sample after the NaN */
+    ASSERT_NEAR(a.hist[(a.head + 5u) & 7u], 0.0f, 0.0f);                  /* the NaN kept as 0 */
+    assert_int_equal(spell(&a, 30.4f, ramp, 4, 30.5f, 11.0f, t_nanf()), 1u);
+    for (int k = 0; k < 4; k++) {
+        assert_int_equal(egrfw_prec_adapt_step(&a, 30.5f, 9.0f, (uint8_t)(k != 2)), 0u);
+        egrfw_prec_adapt_take(&a, 0.0f);
+    }
+    assert_int_equal(egrfw_prec_adapt_step(&a, 30.6f, 11.0f, 1u), 0u);     /* learn 0 restarted the spell */
+    egrfw_prec_adapt_take(&a, 0.0f);
+    assert_int_equal(a.samples, 0u);
+    ASSERT_NEAR(a.learned.open_A[1], 10.0f, 0.0f);
+}
+
+/* the learned values stay within [lo, hi] x calibration; drift: a band with both directions
+ * at hi; the spring correction: the antisymmetric part, bounded, between the band centres */
+static void test_adapt_bounds_drift_and_spring(void **state)
+{
+    egrfw_prec_adapt_t a;
+    const float up[] = {0.0f, 28.0f, 29.0f, 30.0f};
+    const float down[] = {0.0f, -28.0f, -29.0f, -30.0f};
+    const float low[] = {0.0f, 3.0f, 3.5f, 4.0f};
+    (void)state;
+    start(&a, &good);
+    (void)spell(&a, 60.0f, up, 4, 60.1f, 31.0f, 0.0f);  /* band 2 */
+    ASSERT_NEAR(a.learned.open_A[2], 15.0f, 0.0f);      /* 10 + 0.5 (30 - 10) = 20, at most 1.5 x 10 */
+    assert_int_equal(egrfw_prec_adapt_drift(&a), 0u);   /* the closing direction not yet */
+    /* open +5 A over its calibration, close 0: the spring correction +2.5, bounded at 1 A */
+    ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 62.5f), 1.0f, 1e-6f);
+    ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 50.0f), 0.5f, 1e-6f);   /* half-way to band 1's 0 */
+    ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 100.0f), 0.0f, 1e-6f);  /* band 3 beyond its centre */
+    ASSERT_NEAR(egrfw_prec_adapt_spring(&a, -5.0f), 0.0f, 1e-6f);
+    (void)spell(&a, 60.1f, down, 4, 60.0f, -31.0f, 0.0f);
+    ASSERT_NEAR(a.learned.close_A[2], 12.0f, 0.0f);     /* 1.5 x 8 */
+    assert_int_equal(egrfw_prec_adapt_drift(&a), 1u);
+    ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 62.5f), 0.5f * (5.0f - 4.0f), 1e-6f);
+    ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 87.5f), 0.0f, 1e-6f);
+    (void)spell(&a, 60.0f, low, 4, 60.1f, 5.0f, 0.0f);
+    ASSERT_NEAR(a.learned.open_A[2], 15.0f + 0.5f * (4.0f - 15.0f), 1e-6f);
+    assert_int_equal(egrfw_prec_adapt_drift(&a), 0u);   /* healed */
+    ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 62.5f), -1.0f, 1e-6f);  /* (-0.5 - 4) / 2, bounded */
+    for (int k = 0; k < 6; k++) {
+        (void)spell(&a, 60.1f, low, 4, 60.0f, 5.0f, 0.0f);
+        (void)spell(&a, 60.0f, low, 4, 60.1f, 5.0f, 0.0f);
+    }
+    ASSERT_NEAR(a.learned.open_A[2], 5.0f, 0.0f);       /* at least 0.5 x 10 */
+    /* reset keeps the learned values, forget goes back to the calibration */
+    egrfw_prec_adapt_reset(&a);
+    ASSERT_NEAR(a.learned.open_A[2], 5.0f, 0.0f);
+    assert_int_equal(a.samples, 0u);
+    egrfw_prec_adapt_forget(&a);
+    ASSERT_NEAR(a.learned.open_A[2], 10.0f, 0.0f);
+    ASSERT_NEAR(a.learned.close_A[2], 8.0f, 0.0f);
+}
+
+/* a zero calibration: no drift, and the ratio is 1 */
+static void test_adapt_zero_calibration(void **state)
+{
+    egrfw_prec_adapt_t a;
+    egrfw_prec_brk_cfg_t zero = cal;
+    (void)state;
+    zero.open_A = 0.0f;
+    zero.close_A = 0.0f;
+    assert_int_equal(egrfw_prec_adapt_init(&a, &good, &zero), EGRFW_OK);
+    assert_int_equal(egrfw_prec_adapt_drift(&a), 0u);
+    ASSERT_NEAR(egrfw_prec_adapt_ratio(&a, EGRFW_DIR_OPEN), 1.0f, 0.0f);
+    ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 50.0f), 0.0f, 0.0f);
+    a.learned.close_A[1] = 0.0f;
+    a.learned.open_A[1] = 1.0f;  /* (not reachable: the drift needs both above 0) */
+    assert_int_equal(egrfw_prec_adapt_drift(&a), 0u);
+}
+
+/* restore takes values within [lo, hi] x calibration, refuses the first other with its field */
+static void test_adapt_restore(void **state)
+{
+    egrfw_prec_adapt_t a;
+    egrfw_prec_adapt_learned_t l = {{5.0f, 15.0f, 10.0f, 12.0f}, {4.0f, 12.0f, 8.0f, 9.0f}};
+    (void)state;
+    assert_int_equal(egrfw_prec_adapt_init(&a, &good, &cal), EGRFW_OK);
+    assert_int_equal(egrfw_prec_adapt_restore(&a, &l), EGRFW_OK);
+    ASSERT_NEAR(a.learned.open_A[1], 15.0f, 0.0f);
+    ASSERT_NEAR(a.learned.close_A[0], 4.0f, 0.0f);
+    l.open_A[2] = nextafterf(15.0f, 20.0f);
+    assert_int_equal(egrfw_prec_adapt_restore(&a, &l),
+                     (int32_t)(1u + offsetof(egrfw_prec_adapt_learned_t, open_A) + 2u * sizeof(float)));
+    ASSERT_NEAR(a.learned.open_A[2], 10.0f, 0.0f);  /* refused: nothing taken */
+    l.open_A[2] = 10.0f;
+    l.close_A[3] = nextafterf(4.0f, 0.0f);
+    assert_int_equal(egrfw_prec_adapt_restore(&a, &l),
+                     (int32_t)(1u + offsetof(egrfw_prec_adapt_learned_t, close_A) + 3u * sizeof(float)));
+    l.close_A[3] = t_nanf();
+    assert_int_equal(egrfw_prec_adapt_restore(&a, &l),
+                     (int32_t)(1u + offsetof(egrfw_prec_adapt_learned_t, close_A) + 3u * sizeof(float)));
+    l.close_A[3] = 8.0f;
+    l.open_A[0] = nextafterf(5.0f, 0.0f);
+    assert_int_equal(egrfw_prec_adapt_restore(&a, &l), EGRFW_BAD(egrfw_prec_adapt_learned_t, open_A));
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_adapt_init_bounds),
+        cmocka_unit_test(test_adapt_learns_an_opening_breakaway),
+        cmocka_unit_test(test_adapt_learns_a_closing_breakaway_and_bands),
+        cmocka_unit_test(test_adapt_refuses_what_is_no_breakaway),
+        cmocka_unit_test(test_adapt_bounds_drift_and_spring),
+        cmocka_unit_test(test_adapt_zero_calibration),
+        cmocka_unit_test(test_adapt_restore),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
