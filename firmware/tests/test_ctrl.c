@@ -530,6 +530,65 @@ static void test_learned_values_and_nvm(void **state)
     assert_int_equal(egrfw_ctrl_restore(&c, &bad), EGRFW_BAD(egrfw_nvm_t, precision.lag.lag_s));
 }
 
+/* the adaptation's learned values survive a power cycle (save, a fresh init, restore); a
+ * corrupted value is refused with its field, nothing of that part taken; at its drift bound
+ * the sticking monitor is told */
+static void test_adaptation_power_cycle(void **state)
+{
+    egrfw_ctrl_t c;
+    egrfw_ctrl_t after;
+    egrfw_inputs_t in = t_still_at(412u);
+    egrfw_outputs_t out;
+    egrfw_nvm_t nvm;
+    egrfw_nvm_t again;
+    egrfw_nvm_t bad;
+    float o;
+    int k;
+    (void)state;
+    quiet(&cfg);
+    cfg.mode = EGRFW_MODE_PRECISION;
+    o = cfg.precision.breakaway.open_A;
+    assert_int_equal(egrfw_ctrl_init(&c, &cfg), EGRFW_OK);
+    egrfw_ctrl_save(&c, &nvm);
+    ASSERT_NEAR(nvm.precision.adapt.open_A[1], cfg.precision.breakaway.open_A, 0.0f);
+    nvm.precision.adapt.open_A[1] = 1.1f * cfg.precision.breakaway.open_A;
+    nvm.precision.adapt.close_A[1] = 0.9f * cfg.precision.breakaway.close_A;
+    assert_int_equal(egrfw_ctrl_restore(&c, &nvm), EGRFW_OK);
+    ASSERT_NEAR(egrfw_ctrl_telemetry(&c)->prec_adapt_open_rel, (3.0f + 1.1f) / 4.0f, 1e-6f);
+    ASSERT_NEAR(egrfw_ctrl_telemetry(&c)->prec_adapt_close_rel, (3.0f + 0.9f) / 4.0f, 1e-6f);
+    egrfw_ctrl_save(&c, &nvm);
+    /* power cycle: a fresh controller starts from the calibration, the NVM brings it back */
+    assert_int_equal(egrfw_ctrl_init(&after, &cfg), EGRFW_OK);
+    ASSERT_NEAR(after.prec.adapt.learned.open_A[1], o, 0.0f);
+    assert_int_equal(egrfw_ctrl_restore(&after, &nvm), EGRFW_OK);
+    egrfw_ctrl_save(&after, &again);
+    assert_memory_equal(&again.precision.adapt, &nvm.precision.adapt, sizeof nvm.precision.adapt);
+    /* the spring correction of band 1 (37.5 %): ((1.1 - 1) o - (0.9 - 1) c) / 2, bounded */
+    ASSERT_NEAR(egrfw_prec_adapt_spring(&after.prec.adapt, 37.5f),
+                fminf(0.5f * (0.1f * o + 0.1f * cfg.precision.breakaway.close_A),
+                           cfg.precision.adapt.spring_max_A), 1e-5f);
+    bad = nvm;
+    bad.precision.adapt.close_A[2] = t_nanf();
+    assert_int_equal(egrfw_ctrl_restore(&after, &bad),
+                     (int32_t)(1u + offsetof(egrfw_nvm_t, precision.adapt.close_A) + 2u * sizeof(float)));
+    bad.precision.adapt.close_A[2] = cfg.precision.breakaway.close_A;
+    bad.precision.adapt.open_A[0] = 2.0f * o;  /* beyond the bound: no value the learner reaches */
+    bad.precision.adapt.open_A[1] = o;
+    assert_int_equal(egrfw_ctrl_restore(&after, &bad), EGRFW_BAD(egrfw_nvm_t, precision.adapt.open_A));
+    ASSERT_NEAR(after.prec.adapt.learned.open_A[1], 1.1f * o, 0.0f);  /* kept */
+    /* at the drift bound in band 0, both directions: the sticking monitor's input */
+    bad.precision.adapt.open_A[0] = cfg.precision.adapt.brk_hi_rel * o;
+    bad.precision.adapt.close_A[0] = cfg.precision.adapt.brk_hi_rel * cfg.precision.breakaway.close_A;
+    assert_int_equal(egrfw_ctrl_restore(&after, &bad), EGRFW_OK);
+    egrfw_ctrl_set_setpoint(&after, 50.0f);
+    assert_int_equal(after.diag.stick.drift, 0u);
+    for (k = 0; k < 20; k++) {
+        egrfw_ctrl_step(&after, &in, &out);
+    }
+    assert_int_equal(after.diag.stick.drift, 1u);
+    assert_int_equal(egrfw_precision_drift(&after.prec), 1u);
+}
+
 /* the conventional cascade's spring feed-forward: the proposed block's opening table */
 static void test_conventional_feedforward(void **state)
 {
@@ -587,6 +646,7 @@ int main(void)
         cmocka_unit_test(test_precision_mode),
         cmocka_unit_test(test_etb_pid_mode),
         cmocka_unit_test(test_learned_values_and_nvm),
+        cmocka_unit_test(test_adaptation_power_cycle),
         cmocka_unit_test(test_conventional_feedforward),
         cmocka_unit_test(test_clear_flags),
     };

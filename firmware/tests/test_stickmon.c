@@ -126,6 +126,29 @@ static void test_stickmon_warns_before_the_valve_fails(void **state)
     assert_int_equal(m.result, EGRFW_TEST_NONE);
 }
 
+/* the controller's adaptation at its drift bound fails the monitor while its own estimate is
+ * nominal; judged only while enabled; gone, it heals below heal_ratio; a reset forgets it */
+static void test_stickmon_fails_on_the_adaptation_drift(void **state)
+{
+    egrfw_stickmon_t m;
+    egrfw_stickmon_cfg_t c = cfg_default();
+    (void)state;
+    assert_int_equal(egrfw_stickmon_init(&m, &c), EGRFW_OK);
+    egrfw_stickmon_step(&m, 100u, 0.0f, 0.0f, 1u);
+    assert_int_equal(m.result, EGRFW_TEST_PASS);
+    egrfw_stickmon_drift(&m, 1u);
+    egrfw_stickmon_step(&m, 100u, 0.0f, 0.0f, 0u);
+    assert_int_equal(m.result, EGRFW_TEST_PASS);  /* not enabled: not judged */
+    egrfw_stickmon_step(&m, 100u, 0.0f, 0.0f, 1u);
+    assert_int_equal(m.result, EGRFW_TEST_FAIL);
+    egrfw_stickmon_drift(&m, 0u);
+    egrfw_stickmon_step(&m, 100u, 0.0f, 0.0f, 1u);
+    assert_int_equal(m.result, EGRFW_TEST_PASS);
+    egrfw_stickmon_drift(&m, 1u);
+    egrfw_stickmon_reset(&m);
+    assert_int_equal(m.drift, 0u);
+}
+
 static void test_stickmon_save_restore(void **state)
 {
     egrfw_stickmon_t m;
@@ -158,6 +181,7 @@ int main(void)
         cmocka_unit_test(test_stickmon_init_names_the_field),
         cmocka_unit_test(test_stickmon_learns_each_direction),
         cmocka_unit_test(test_stickmon_warns_before_the_valve_fails),
+        cmocka_unit_test(test_stickmon_fails_on_the_adaptation_drift),
         cmocka_unit_test(test_stickmon_save_restore),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
