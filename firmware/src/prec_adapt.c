@@ -26,6 +26,10 @@ int32_t egrfw_prec_adapt_init(egrfw_prec_adapt_t *a, const egrfw_prec_adapt_cfg_
     if (r != EGRFW_OK) {
         return r;
     }
+    /* the window and the sample before it within the still spell (no history from before it) */
+    if (cfg->still_n < cfg->lag_n + cfg->window_n) {
+        return EGRFW_BAD(egrfw_prec_adapt_cfg_t, still_n);
+    }
     a->cfg = cfg;
     a->cal = cal;
     egrfw_prec_adapt_forget(a);
@@ -35,10 +39,8 @@ int32_t egrfw_prec_adapt_init(egrfw_prec_adapt_t *a, const egrfw_prec_adapt_cfg_
 
 void egrfw_prec_adapt_reset(egrfw_prec_adapt_t *a)
 {
-    uint8_t k;
-    for (k = 0u; k < EGRFW_ADAPT_HIST; k++) {
-        a->hist[k] = 0.0f;
-    }
+    /* hist is not cleared: a window is read only after still_n >= lag_n + window_n samples of
+     * the spell were written */
     a->pos_last_pct = 0.0f;
     a->still_pct = 0.0f;
     a->head = 0u;

@@ -23,12 +23,14 @@ static void test_adapt_init_bounds(void **state)
         {AD(spring_max_A), 0.0f, 0.0f, T_NO_HI, 0, 0},
         {AD(jump_max_A), 0.0f, 0.0f, T_LO_OPEN | T_NO_HI, 0, 0},
         {AD(sample_min_rel), 0.0f, 0.0f, T_NO_HI, 0, 0},
-        {AD(still_n), 1.0f, 255.0f, T_U8, 0, 0},
+        {AD(still_n), 3.0f, 255.0f, T_U8, 0, 0},  /* at least lag_n + window_n */
         {AD(lag_n), 0.0f, 3.0f, T_U8, 0, 0},
         {AD(window_n), 1.0f, 4.0f, T_U8, 0, 0},
     };
+    egrfw_prec_adapt_cfg_t c = good;
     (void)state;
-    t_bounds(init_adapt, &good, sizeof good, rows, sizeof rows / sizeof rows[0], 0);
+    c.still_n = 7u;  /* the longest lag and window fit */
+    t_bounds(init_adapt, &c, sizeof c, rows, sizeof rows / sizeof rows[0], 0);
 }
 
 /* one position sample; elastic_A the spring the caller looks up at a motion start */

@@ -33,7 +33,7 @@ typedef struct {
     float spring_max_A;    /* A: bound of the spring correction of a band (1), >= 0 */
     float jump_max_A;      /* A: a window maximum reached by a larger one-sample step is no sample (8), > 0 */
     float sample_min_rel;  /* 1: a sample below this x calibration is no breakaway (0.3), >= 0 */
-    uint8_t still_n;       /* samples: still samples before a count change that counts (20), >= 1 */
+    uint8_t still_n;       /* samples: still samples before a count change that counts (20), >= lag_n + window_n, >= 1 */
     uint8_t lag_n;         /* samples: the window ends this many before the count change (3), 0..3 */
     uint8_t window_n;      /* samples: the window's length (4), 1..4 */
 } egrfw_prec_adapt_cfg_t;
@@ -48,7 +48,7 @@ typedef struct {
     const egrfw_prec_adapt_cfg_t *cfg;
     const egrfw_prec_brk_cfg_t *cal;   /* the calibrated breakaways (open_A, close_A) */
     egrfw_prec_adapt_learned_t learned;
-    float hist[EGRFW_ADAPT_HIST];      /* A: measured current of the last samples (0 when not finite) */
+    float hist[EGRFW_ADAPT_HIST];      /* A: measured current of the last samples (0 when not finite; not cleared by reset) */
     float pos_last_pct;                /* %: measured position of the last sample */
     float still_pct;                   /* %: where the valve stood before the last count change */
     uint8_t head;                      /* the slot of this sample */
