@@ -31,7 +31,8 @@ int32_t egrfw_prec_adapt_init(egrfw_prec_adapt_t *a, const egrfw_prec_adapt_cfg_
         return EGRFW_BAD(egrfw_prec_adapt_cfg_t, still_n);
     }
     a->cfg = cfg;
-    a->cal = cal;
+    a->cal_A[EGRFW_DIR_OPEN] = cal->open_A;
+    a->cal_A[EGRFW_DIR_CLOSE] = cal->close_A;
     egrfw_prec_adapt_forget(a);
     egrfw_prec_adapt_reset(a);
     return EGRFW_OK;
@@ -50,29 +51,27 @@ void egrfw_prec_adapt_reset(egrfw_prec_adapt_t *a)
     a->samples = 0u;
 }
 
+/* every learned value, its direction's calibration: k / EGRFW_ADAPT_BANDS */
+#define AD_N (2u * EGRFW_ADAPT_BANDS)
+#define AD_DIR(k) ((uint8_t)((k) / EGRFW_ADAPT_BANDS))
+
 void egrfw_prec_adapt_forget(egrfw_prec_adapt_t *a)
 {
-    uint8_t b;
-    for (b = 0u; b < EGRFW_ADAPT_BANDS; b++) {
-        a->learned.open_A[b] = a->cal->open_A;
-        a->learned.close_A[b] = a->cal->close_A;
+    float *v = &a->learned.brk_A[0][0];
+    uint8_t k;
+    for (k = 0u; k < AD_N; k++) {
+        v[k] = a->cal_A[AD_DIR(k)];
     }
-}
-
-static uint8_t egrfw_prec_adapt_ok(const egrfw_prec_adapt_t *a, float x, float cal)
-{
-    return egrfw_in_range(x, a->cfg->brk_lo_rel * cal, a->cfg->brk_hi_rel * cal);
 }
 
 int32_t egrfw_prec_adapt_restore(egrfw_prec_adapt_t *a, const egrfw_prec_adapt_learned_t *l)
 {
-    uint8_t b;
-    for (b = 0u; b < EGRFW_ADAPT_BANDS; b++) {
-        if (!egrfw_prec_adapt_ok(a, l->open_A[b], a->cal->open_A)) {
-            return (int32_t)(1u + offsetof(egrfw_prec_adapt_learned_t, open_A) + b * sizeof(float));
-        }
-        if (!egrfw_prec_adapt_ok(a, l->close_A[b], a->cal->close_A)) {
-            return (int32_t)(1u + offsetof(egrfw_prec_adapt_learned_t, close_A) + b * sizeof(float));
+    const float *v = &l->brk_A[0][0];
+    uint8_t k;
+    for (k = 0u; k < AD_N; k++) {
+        const float cal = a->cal_A[AD_DIR(k)];
+        if (!egrfw_in_range(v[k], a->cfg->brk_lo_rel * cal, a->cfg->brk_hi_rel * cal)) {
+            return (int32_t)(1u + offsetof(egrfw_prec_adapt_learned_t, brk_A) + k * sizeof(float));
         }
     }
     a->learned = *l;
@@ -103,13 +102,13 @@ static float egrfw_prec_adapt_peak(const egrfw_prec_adapt_t *a, float s, float *
 }
 
 /* a motion start: learn the breakaway of its direction in the band the valve stood in */
-static void egrfw_prec_adapt_learn(egrfw_prec_adapt_t *a, uint8_t opening, float elastic_A)
+static void egrfw_prec_adapt_learn(egrfw_prec_adapt_t *a, float elastic_A)
 {
     const egrfw_prec_adapt_cfg_t *c = a->cfg;
-    const float s = opening ? 1.0f : -1.0f;
-    const float cal = opening ? a->cal->open_A : a->cal->close_A;
-    const uint8_t band = egrfw_prec_adapt_band(a->still_pct);
-    float *b = opening ? &a->learned.open_A[band] : &a->learned.close_A[band];
+    const uint8_t dir = a->opening ? EGRFW_DIR_OPEN : EGRFW_DIR_CLOSE;
+    const float s = a->opening ? 1.0f : -1.0f;
+    const float cal = a->cal_A[dir];
+    float *b = &a->learned.brk_A[dir][egrfw_prec_adapt_band(a->still_pct)];
     float jump = 0.0f;
     const float brk = egrfw_prec_adapt_peak(a, s, &jump) - s * elastic_A;
     if (jump <= c->jump_max_A && brk >= c->sample_min_rel * cal) {
@@ -141,7 +140,7 @@ uint8_t egrfw_prec_adapt_step(egrfw_prec_adapt_t *a, float pos_pct, float i_A, u
 void egrfw_prec_adapt_take(egrfw_prec_adapt_t *a, float elastic_A)
 {
     if (a->pending && egrfw_isfinite(elastic_A)) {
-        egrfw_prec_adapt_learn(a, a->opening, elastic_A);
+        egrfw_prec_adapt_learn(a, elastic_A);
     }
     a->pending = 0u;
     a->head = (uint8_t)((a->head + 1u) & AD_MASK);
@@ -149,7 +148,8 @@ void egrfw_prec_adapt_take(egrfw_prec_adapt_t *a, float elastic_A)
 
 static float egrfw_prec_adapt_band_spring(const egrfw_prec_adapt_t *a, uint8_t b)
 {
-    const float d = 0.5f * ((a->learned.open_A[b] - a->cal->open_A) - (a->learned.close_A[b] - a->cal->close_A));
+    const float d = 0.5f * ((a->learned.brk_A[EGRFW_DIR_OPEN][b] - a->cal_A[EGRFW_DIR_OPEN]) -
+                            (a->learned.brk_A[EGRFW_DIR_CLOSE][b] - a->cal_A[EGRFW_DIR_CLOSE]));
     return egrfw_clampf(d, -a->cfg->spring_max_A, a->cfg->spring_max_A);
 }
 
@@ -163,26 +163,32 @@ float egrfw_prec_adapt_spring(const egrfw_prec_adapt_t *a, float x_pct)
     return lo + (egrfw_prec_adapt_band_spring(a, (uint8_t)(k + 1u)) - lo) * (u - (float)k);
 }
 
-float egrfw_prec_adapt_ratio(const egrfw_prec_adapt_t *a, uint8_t dir)
+float egrfw_prec_adapt_brk_A(const egrfw_prec_adapt_t *a, uint8_t dir, float x_pct)
 {
-    const float *v = (dir == EGRFW_DIR_CLOSE) ? a->learned.close_A : a->learned.open_A;
-    const float cal = (dir == EGRFW_DIR_CLOSE) ? a->cal->close_A : a->cal->open_A;
-    float sum = 0.0f;
+    return a->learned.brk_A[dir & 1u][egrfw_prec_adapt_band(x_pct)];
+}
+
+float egrfw_prec_adapt_max_A(const egrfw_prec_adapt_t *a, uint8_t dir)
+{
+    const float *v = a->learned.brk_A[dir & 1u];
+    float m = v[0];
     uint8_t b;
-    for (b = 0u; b < EGRFW_ADAPT_BANDS; b++) {
-        sum += v[b];
+    for (b = 1u; b < EGRFW_ADAPT_BANDS; b++) {
+        m = egrfw_maxf(m, v[b]);
     }
-    return (cal > 0.0f) ? sum / ((float)EGRFW_ADAPT_BANDS * cal) : 1.0f;
+    return m;
 }
 
 uint8_t egrfw_prec_adapt_drift(const egrfw_prec_adapt_t *a)
 {
     const float hi = a->cfg->brk_hi_rel;
+    const float *o = a->learned.brk_A[EGRFW_DIR_OPEN];
+    const float *c = a->learned.brk_A[EGRFW_DIR_CLOSE];
     uint8_t b;
     for (b = 0u; b < EGRFW_ADAPT_BANDS; b++) {
-        /* (a zero calibration gives no drift) */
-        if (a->learned.open_A[b] > 0.0f && a->learned.close_A[b] > 0.0f && a->learned.open_A[b] >= hi * a->cal->open_A &&
-            a->learned.close_A[b] >= hi * a->cal->close_A) {
+        /* both directions at the bound (a zero calibration gives no drift) */
+        if (o[b] > 0.0f && c[b] > 0.0f && o[b] >= hi * a->cal_A[EGRFW_DIR_OPEN] &&
+            c[b] >= hi * a->cal_A[EGRFW_DIR_CLOSE]) {
             return 1u;
         }
     }

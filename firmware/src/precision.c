@@ -195,6 +195,15 @@ static void egrfw_prec_learn_move(egrfw_precision_t *p, float s, float ff, float
                         egrfw_prec_speed_prev(&p->speed), egrfw_prec_speed_dy(&p->speed), vs);
 }
 
+/* The Coulomb compensation's change with the learned breakaway of the direction at the
+ * valve's band: coulomb_A (learned / calibrated - 1), none for a zero calibration. */
+static float egrfw_prec_coulomb_adapt(const egrfw_precision_t *p, float s, uint8_t dir)
+{
+    const float cal = egrfw_prec_adapt_cal_A(&p->adapt, dir);
+    const float brk = egrfw_prec_adapt_brk_A(&p->adapt, dir, p->x_est);
+    return (cal > 0.0f) ? s * p->cfg->approach.coulomb_A * (brk / cal - 1.0f) : 0.0f;
+}
+
 /* MOVE: approach and brake on the directional spring feed-forward, preloaded while stuck;
  * to SETTLE once inside e_move and slow enough to stop within the hold band (checked
  * first: the step that leaves needs no approach law, only the learners and the preload's). */
@@ -214,10 +223,9 @@ static float egrfw_prec_move(egrfw_precision_t *p, float pos_pct)
     float u = 0.0f;
     float i;
     if (!leave) {
-        /* the Coulomb compensation scaled by the direction's learned breakaway ratio */
         u = egrfw_prec_approach_step(&p->approach, s, ae, ff, p->kin_ref, kx, vs,
                                      egrfw_prec_inertia_jk(&p->inertia)) +
-            s * c->approach.coulomb_A * (egrfw_prec_adapt_ratio(&p->adapt, dir) - 1.0f);
+            egrfw_prec_coulomb_adapt(p, s, dir);
     }
     egrfw_prec_learn_move(p, s, ff, vs, kx, pos_pct);
     /* leaving, the preload's current is not used: only what it learns on a breakaway */
@@ -337,6 +345,6 @@ void egrfw_precision_publish(const egrfw_precision_t *p, egrfw_telemetry_t *t)
     t->prec_jk_A_per_pct_s2 = egrfw_prec_inertia_jk(&p->inertia);
     t->prec_lag_s = egrfw_prec_lag_s(&p->lag);
     t->prec_pulses = p->pulses;
-    t->prec_adapt_open_rel = egrfw_prec_adapt_ratio(&p->adapt, EGRFW_DIR_OPEN);
-    t->prec_adapt_close_rel = egrfw_prec_adapt_ratio(&p->adapt, EGRFW_DIR_CLOSE);
+    t->prec_adapt_open_A = egrfw_prec_adapt_max_A(&p->adapt, EGRFW_DIR_OPEN);
+    t->prec_adapt_close_A = egrfw_prec_adapt_max_A(&p->adapt, EGRFW_DIR_CLOSE);
 }

@@ -550,16 +550,16 @@ static void test_adaptation_power_cycle(void **state)
     o = cfg.precision.breakaway.open_A;
     assert_int_equal(egrfw_ctrl_init(&c, &cfg), EGRFW_OK);
     egrfw_ctrl_save(&c, &nvm);
-    ASSERT_NEAR(nvm.precision.adapt.open_A[1], cfg.precision.breakaway.open_A, 0.0f);
-    nvm.precision.adapt.open_A[1] = 1.1f * cfg.precision.breakaway.open_A;
-    nvm.precision.adapt.close_A[1] = 0.9f * cfg.precision.breakaway.close_A;
+    ASSERT_NEAR(nvm.precision.adapt.brk_A[0][1], cfg.precision.breakaway.open_A, 0.0f);
+    nvm.precision.adapt.brk_A[0][1] = 1.1f * cfg.precision.breakaway.open_A;
+    nvm.precision.adapt.brk_A[1][1] = 0.9f * cfg.precision.breakaway.close_A;
     assert_int_equal(egrfw_ctrl_restore(&c, &nvm), EGRFW_OK);
-    ASSERT_NEAR(egrfw_ctrl_telemetry(&c)->prec_adapt_open_rel, (3.0f + 1.1f) / 4.0f, 1e-6f);
-    ASSERT_NEAR(egrfw_ctrl_telemetry(&c)->prec_adapt_close_rel, (3.0f + 0.9f) / 4.0f, 1e-6f);
+    ASSERT_NEAR(egrfw_ctrl_telemetry(&c)->prec_adapt_open_A, 1.1f * cfg.precision.breakaway.open_A, 0.0f);
+    ASSERT_NEAR(egrfw_ctrl_telemetry(&c)->prec_adapt_close_A, cfg.precision.breakaway.close_A, 0.0f);
     egrfw_ctrl_save(&c, &nvm);
     /* power cycle: a fresh controller starts from the calibration, the NVM brings it back */
     assert_int_equal(egrfw_ctrl_init(&after, &cfg), EGRFW_OK);
-    ASSERT_NEAR(after.prec.adapt.learned.open_A[1], o, 0.0f);
+    ASSERT_NEAR(after.prec.adapt.learned.brk_A[0][1], o, 0.0f);
     assert_int_equal(egrfw_ctrl_restore(&after, &nvm), EGRFW_OK);
     egrfw_ctrl_save(&after, &again);
     assert_memory_equal(&again.precision.adapt, &nvm.precision.adapt, sizeof nvm.precision.adapt);
@@ -568,17 +568,17 @@ static void test_adaptation_power_cycle(void **state)
                 fminf(0.5f * (0.1f * o + 0.1f * cfg.precision.breakaway.close_A),
                            cfg.precision.adapt.spring_max_A), 1e-5f);
     bad = nvm;
-    bad.precision.adapt.close_A[2] = t_nanf();
+    bad.precision.adapt.brk_A[1][2] = t_nanf();
     assert_int_equal(egrfw_ctrl_restore(&after, &bad),
-                     (int32_t)(1u + offsetof(egrfw_nvm_t, precision.adapt.close_A) + 2u * sizeof(float)));
-    bad.precision.adapt.close_A[2] = cfg.precision.breakaway.close_A;
-    bad.precision.adapt.open_A[0] = 2.0f * o;  /* beyond the bound: no value the learner reaches */
-    bad.precision.adapt.open_A[1] = o;
-    assert_int_equal(egrfw_ctrl_restore(&after, &bad), EGRFW_BAD(egrfw_nvm_t, precision.adapt.open_A));
-    ASSERT_NEAR(after.prec.adapt.learned.open_A[1], 1.1f * o, 0.0f);  /* kept */
+                     (int32_t)(1u + offsetof(egrfw_nvm_t, precision.adapt.brk_A) + (EGRFW_ADAPT_BANDS + 2u) * sizeof(float)));
+    bad.precision.adapt.brk_A[1][2] = cfg.precision.breakaway.close_A;
+    bad.precision.adapt.brk_A[0][0] = 2.0f * o;  /* beyond the bound: no value the learner reaches */
+    bad.precision.adapt.brk_A[0][1] = o;
+    assert_int_equal(egrfw_ctrl_restore(&after, &bad), EGRFW_BAD(egrfw_nvm_t, precision.adapt.brk_A));
+    ASSERT_NEAR(after.prec.adapt.learned.brk_A[0][1], 1.1f * o, 0.0f);  /* kept */
     /* at the drift bound in band 0, both directions: the sticking monitor's input */
-    bad.precision.adapt.open_A[0] = cfg.precision.adapt.brk_hi_rel * o;
-    bad.precision.adapt.close_A[0] = cfg.precision.adapt.brk_hi_rel * cfg.precision.breakaway.close_A;
+    bad.precision.adapt.brk_A[0][0] = cfg.precision.adapt.brk_hi_rel * o;
+    bad.precision.adapt.brk_A[1][0] = cfg.precision.adapt.brk_hi_rel * cfg.precision.breakaway.close_A;
     assert_int_equal(egrfw_ctrl_restore(&after, &bad), EGRFW_OK);
     egrfw_ctrl_set_setpoint(&after, 50.0f);
     assert_int_equal(after.diag.stick.drift, 0u);

@@ -68,12 +68,15 @@ static void test_adapt_learns_an_opening_breakaway(void **state)
     start(&a, &good);
     /* window: the 2 samples ending 1 before the change: {9, 10}, peak 10 reached by +1 A */
     assert_int_equal(spell(&a, 30.0f, ramp, 4, 30.1f, 11.0f, 2.0f), 1u);
-    ASSERT_NEAR(a.learned.open_A[1], 10.0f + 0.5f * (8.0f - 10.0f), 1e-6f);
-    ASSERT_NEAR(a.learned.open_A[0], 10.0f, 0.0f);
-    ASSERT_NEAR(a.learned.close_A[1], 8.0f, 0.0f);
+    ASSERT_NEAR(a.learned.brk_A[0][1], 10.0f + 0.5f * (8.0f - 10.0f), 1e-6f);
+    ASSERT_NEAR(a.learned.brk_A[0][0], 10.0f, 0.0f);
+    ASSERT_NEAR(a.learned.brk_A[1][1], 8.0f, 0.0f);
     assert_int_equal(a.samples, 1u);
-    ASSERT_NEAR(egrfw_prec_adapt_ratio(&a, EGRFW_DIR_OPEN), (3.0f * 10.0f + 9.0f) / 40.0f, 1e-6f);
-    ASSERT_NEAR(egrfw_prec_adapt_ratio(&a, EGRFW_DIR_CLOSE), 1.0f, 1e-6f);
+    ASSERT_NEAR(egrfw_prec_adapt_brk_A(&a, EGRFW_DIR_OPEN, 30.0f), 9.0f, 1e-6f);
+    ASSERT_NEAR(egrfw_prec_adapt_brk_A(&a, EGRFW_DIR_OPEN, 20.0f), 10.0f, 0.0f);
+    ASSERT_NEAR(egrfw_prec_adapt_max_A(&a, EGRFW_DIR_OPEN), 10.0f, 0.0f);
+    ASSERT_NEAR(egrfw_prec_adapt_max_A(&a, EGRFW_DIR_CLOSE), 8.0f, 0.0f);
+    ASSERT_NEAR(egrfw_prec_adapt_cal_A(&a, EGRFW_DIR_CLOSE), 8.0f, 0.0f);
 }
 
 /* closing: the current below the spring counts; band 3 at the top end, band 0 at and below 0 */
@@ -85,9 +88,9 @@ static void test_adapt_learns_a_closing_breakaway_and_bands(void **state)
     start(&a, &good);
     /* window {-7, -8}: 9 A below a spring of 1 A */
     assert_int_equal(spell(&a, 100.0f, down, 4, 99.9f, -9.0f, 1.0f), 1u);
-    ASSERT_NEAR(a.learned.close_A[3], 8.0f + 0.5f * (9.0f - 8.0f), 1e-6f);
+    ASSERT_NEAR(a.learned.brk_A[1][3], 8.0f + 0.5f * (9.0f - 8.0f), 1e-6f);
     assert_int_equal(spell(&a, -1.0f, down, 4, -1.1f, -9.0f, -2.0f), 1u);  /* 6 A below -2 A */
-    ASSERT_NEAR(a.learned.close_A[0], 8.0f + 0.5f * (6.0f - 8.0f), 1e-6f);
+    ASSERT_NEAR(a.learned.brk_A[1][0], 8.0f + 0.5f * (6.0f - 8.0f), 1e-6f);
     assert_int_equal(a.samples, 2u);
 }
 
@@ -116,7 +119,7 @@ static void test_adapt_refuses_what_is_no_breakaway(void **state)
     assert_int_equal(egrfw_prec_adapt_step(&a, 30.6f, 11.0f, 1u), 0u);     /* learn 0 restarted the spell */
     egrfw_prec_adapt_take(&a, 0.0f);
     assert_int_equal(a.samples, 0u);
-    ASSERT_NEAR(a.learned.open_A[1], 10.0f, 0.0f);
+    ASSERT_NEAR(a.learned.brk_A[0][1], 10.0f, 0.0f);
 }
 
 /* the learned values stay within [lo, hi] x calibration; drift: a band with both directions
@@ -130,7 +133,8 @@ static void test_adapt_bounds_drift_and_spring(void **state)
     (void)state;
     start(&a, &good);
     (void)spell(&a, 60.0f, up, 4, 60.1f, 31.0f, 0.0f);  /* band 2 */
-    ASSERT_NEAR(a.learned.open_A[2], 15.0f, 0.0f);      /* 10 + 0.5 (30 - 10) = 20, at most 1.5 x 10 */
+    ASSERT_NEAR(a.learned.brk_A[0][2], 15.0f, 0.0f);      /* 10 + 0.5 (30 - 10) = 20, at most 1.5 x 10 */
+    ASSERT_NEAR(egrfw_prec_adapt_max_A(&a, EGRFW_DIR_OPEN), 15.0f, 0.0f);  /* the largest band (not the first) */
     assert_int_equal(egrfw_prec_adapt_drift(&a), 0u);   /* the closing direction not yet */
     /* open +5 A over its calibration, close 0: the spring correction +2.5, bounded at 1 A */
     ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 62.5f), 1.0f, 1e-6f);
@@ -138,29 +142,29 @@ static void test_adapt_bounds_drift_and_spring(void **state)
     ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 100.0f), 0.0f, 1e-6f);  /* band 3 beyond its centre */
     ASSERT_NEAR(egrfw_prec_adapt_spring(&a, -5.0f), 0.0f, 1e-6f);
     (void)spell(&a, 60.1f, down, 4, 60.0f, -31.0f, 0.0f);
-    ASSERT_NEAR(a.learned.close_A[2], 12.0f, 0.0f);     /* 1.5 x 8 */
+    ASSERT_NEAR(a.learned.brk_A[1][2], 12.0f, 0.0f);     /* 1.5 x 8 */
     assert_int_equal(egrfw_prec_adapt_drift(&a), 1u);
     ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 62.5f), 0.5f * (5.0f - 4.0f), 1e-6f);
     ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 87.5f), 0.0f, 1e-6f);
     (void)spell(&a, 60.0f, low, 4, 60.1f, 5.0f, 0.0f);
-    ASSERT_NEAR(a.learned.open_A[2], 15.0f + 0.5f * (4.0f - 15.0f), 1e-6f);
+    ASSERT_NEAR(a.learned.brk_A[0][2], 15.0f + 0.5f * (4.0f - 15.0f), 1e-6f);
     assert_int_equal(egrfw_prec_adapt_drift(&a), 0u);   /* healed */
     ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 62.5f), -1.0f, 1e-6f);  /* (-0.5 - 4) / 2, bounded */
     for (int k = 0; k < 6; k++) {
         (void)spell(&a, 60.1f, low, 4, 60.0f, 5.0f, 0.0f);
         (void)spell(&a, 60.0f, low, 4, 60.1f, 5.0f, 0.0f);
     }
-    ASSERT_NEAR(a.learned.open_A[2], 5.0f, 0.0f);       /* at least 0.5 x 10 */
+    ASSERT_NEAR(a.learned.brk_A[0][2], 5.0f, 0.0f);       /* at least 0.5 x 10 */
     /* reset keeps the learned values, forget goes back to the calibration */
     egrfw_prec_adapt_reset(&a);
-    ASSERT_NEAR(a.learned.open_A[2], 5.0f, 0.0f);
+    ASSERT_NEAR(a.learned.brk_A[0][2], 5.0f, 0.0f);
     assert_int_equal(a.samples, 0u);
     egrfw_prec_adapt_forget(&a);
-    ASSERT_NEAR(a.learned.open_A[2], 10.0f, 0.0f);
-    ASSERT_NEAR(a.learned.close_A[2], 8.0f, 0.0f);
+    ASSERT_NEAR(a.learned.brk_A[0][2], 10.0f, 0.0f);
+    ASSERT_NEAR(a.learned.brk_A[1][2], 8.0f, 0.0f);
 }
 
-/* a zero calibration: no drift, and the ratio is 1 */
+/* a zero calibration: no drift, no spring correction */
 static void test_adapt_zero_calibration(void **state)
 {
     egrfw_prec_adapt_t a;
@@ -170,10 +174,9 @@ static void test_adapt_zero_calibration(void **state)
     zero.close_A = 0.0f;
     assert_int_equal(egrfw_prec_adapt_init(&a, &good, &zero), EGRFW_OK);
     assert_int_equal(egrfw_prec_adapt_drift(&a), 0u);
-    ASSERT_NEAR(egrfw_prec_adapt_ratio(&a, EGRFW_DIR_OPEN), 1.0f, 0.0f);
     ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 50.0f), 0.0f, 0.0f);
-    a.learned.close_A[1] = 0.0f;
-    a.learned.open_A[1] = 1.0f;  /* (not reachable: the drift needs both above 0) */
+    a.learned.brk_A[1][1] = 0.0f;
+    a.learned.brk_A[0][1] = 1.0f;  /* (not reachable: the drift needs both above 0) */
     assert_int_equal(egrfw_prec_adapt_drift(&a), 0u);
 }
 
@@ -181,26 +184,26 @@ static void test_adapt_zero_calibration(void **state)
 static void test_adapt_restore(void **state)
 {
     egrfw_prec_adapt_t a;
-    egrfw_prec_adapt_learned_t l = {{5.0f, 15.0f, 10.0f, 12.0f}, {4.0f, 12.0f, 8.0f, 9.0f}};
+    egrfw_prec_adapt_learned_t l = {{{5.0f, 15.0f, 10.0f, 12.0f}, {4.0f, 12.0f, 8.0f, 9.0f}}};
     (void)state;
     assert_int_equal(egrfw_prec_adapt_init(&a, &good, &cal), EGRFW_OK);
     assert_int_equal(egrfw_prec_adapt_restore(&a, &l), EGRFW_OK);
-    ASSERT_NEAR(a.learned.open_A[1], 15.0f, 0.0f);
-    ASSERT_NEAR(a.learned.close_A[0], 4.0f, 0.0f);
-    l.open_A[2] = nextafterf(15.0f, 20.0f);
+    ASSERT_NEAR(a.learned.brk_A[0][1], 15.0f, 0.0f);
+    ASSERT_NEAR(a.learned.brk_A[1][0], 4.0f, 0.0f);
+    l.brk_A[0][2] = nextafterf(15.0f, 20.0f);
     assert_int_equal(egrfw_prec_adapt_restore(&a, &l),
-                     (int32_t)(1u + offsetof(egrfw_prec_adapt_learned_t, open_A) + 2u * sizeof(float)));
-    ASSERT_NEAR(a.learned.open_A[2], 10.0f, 0.0f);  /* refused: nothing taken */
-    l.open_A[2] = 10.0f;
-    l.close_A[3] = nextafterf(4.0f, 0.0f);
+                     (int32_t)(1u + offsetof(egrfw_prec_adapt_learned_t, brk_A) + 2u * sizeof(float)));
+    ASSERT_NEAR(a.learned.brk_A[0][2], 10.0f, 0.0f);  /* refused: nothing taken */
+    l.brk_A[0][2] = 10.0f;
+    l.brk_A[1][3] = nextafterf(4.0f, 0.0f);
     assert_int_equal(egrfw_prec_adapt_restore(&a, &l),
-                     (int32_t)(1u + offsetof(egrfw_prec_adapt_learned_t, close_A) + 3u * sizeof(float)));
-    l.close_A[3] = t_nanf();
+                     (int32_t)(1u + offsetof(egrfw_prec_adapt_learned_t, brk_A) + 7u * sizeof(float)));
+    l.brk_A[1][3] = t_nanf();
     assert_int_equal(egrfw_prec_adapt_restore(&a, &l),
-                     (int32_t)(1u + offsetof(egrfw_prec_adapt_learned_t, close_A) + 3u * sizeof(float)));
-    l.close_A[3] = 8.0f;
-    l.open_A[0] = nextafterf(5.0f, 0.0f);
-    assert_int_equal(egrfw_prec_adapt_restore(&a, &l), EGRFW_BAD(egrfw_prec_adapt_learned_t, open_A));
+                     (int32_t)(1u + offsetof(egrfw_prec_adapt_learned_t, brk_A) + 7u * sizeof(float)));
+    l.brk_A[1][3] = 8.0f;
+    l.brk_A[0][0] = nextafterf(5.0f, 0.0f);
+    assert_int_equal(egrfw_prec_adapt_restore(&a, &l), EGRFW_BAD(egrfw_prec_adapt_learned_t, brk_A));
 }
 
 int main(void)

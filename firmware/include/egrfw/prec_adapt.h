@@ -11,8 +11,8 @@
  *   - the spring correction of a band, the antisymmetric part of the two directions'
  *     breakaways against their calibration ((d_open - d_close) / 2, within +-spring_max_A),
  *     interpolated between the band centres: added to both spring feed-forward tables;
- *   - the breakaway ratio of a direction (its bands' mean over the calibration): scales the
- *     Coulomb compensation and the breakaway floor;
+ *   - the breakaway of a direction in the valve's band over its calibration: scales the
+ *     Coulomb compensation of the approach law;
  *   - drift: a band in which both directions sit at brk_hi_rel (the symmetric part, soot and
  *     varnish, at its bound): the sticking-valve DTC's input. The learned values stay there.
  */
@@ -40,14 +40,15 @@ typedef struct {
 
 /* Learned (kept across resets, saved in NVM). */
 typedef struct {
-    float open_A[EGRFW_ADAPT_BANDS];   /* A: breakaway above the elastic spring, opening, per band: in [lo, hi] x open_A */
-    float close_A[EGRFW_ADAPT_BANDS];  /* A: closing, in [lo, hi] x close_A */
+    /* A: breakaway above the elastic spring per direction (EGRFW_DIR_*) and band, in
+     * [brk_lo_rel, brk_hi_rel] x the calibration of the direction (breakaway open_A, close_A) */
+    float brk_A[2][EGRFW_ADAPT_BANDS];
 } egrfw_prec_adapt_learned_t;
 
 typedef struct {
     const egrfw_prec_adapt_cfg_t *cfg;
-    const egrfw_prec_brk_cfg_t *cal;   /* the calibrated breakaways (open_A, close_A) */
     egrfw_prec_adapt_learned_t learned;
+    float cal_A[2];                    /* A: the calibrated breakaways per direction (breakaway open_A, close_A) */
     float hist[EGRFW_ADAPT_HIST];      /* A: measured current of the last samples (0 when not finite; not cleared by reset) */
     float pos_last_pct;                /* %: measured position of the last sample */
     float still_pct;                   /* %: where the valve stood before the last count change */
@@ -79,8 +80,15 @@ static inline float egrfw_prec_adapt_still_pct(const egrfw_prec_adapt_t *a)
 }
 /* A: the spring correction at x_pct (both directions) */
 float egrfw_prec_adapt_spring(const egrfw_prec_adapt_t *a, float x_pct);
-/* 1: the learned breakaway of direction dir over its calibration, the mean of its bands */
-float egrfw_prec_adapt_ratio(const egrfw_prec_adapt_t *a, uint8_t dir);
+/* A: the learned breakaway of direction dir in the band of x_pct */
+float egrfw_prec_adapt_brk_A(const egrfw_prec_adapt_t *a, uint8_t dir, float x_pct);
+/* A: the largest learned breakaway of direction dir over the bands */
+float egrfw_prec_adapt_max_A(const egrfw_prec_adapt_t *a, uint8_t dir);
+/* A: the calibrated breakaway of direction dir */
+static inline float egrfw_prec_adapt_cal_A(const egrfw_prec_adapt_t *a, uint8_t dir)
+{
+    return a->cal_A[dir & 1u];
+}
 /* 1: a band's symmetric drift is at its bound */
 uint8_t egrfw_prec_adapt_drift(const egrfw_prec_adapt_t *a);
 static inline const egrfw_prec_adapt_learned_t *egrfw_prec_adapt_learned(const egrfw_prec_adapt_t *a)
