@@ -136,6 +136,7 @@
             .rate = 0.3f,              /* a few motion starts per band and direction follow a change */
             .brk_lo_rel = 0.6f,
             .brk_hi_rel = 1.15f,       /* the drift bound: the default valve stops opening at x1.24 */
+            .heal_rel = 1.08f,
             .spring_max_A = 0.5f,      /* within the hold's friction band */
             .jump_max_A = 8.0f,        /* the MOVE's step to the law's current (>= 10 A) is no breakaway */
             .sample_min_rel = 0.3f,

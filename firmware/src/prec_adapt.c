@@ -9,6 +9,7 @@ static const egrfw_range_t adapt_ranges[] = {
     {AD_OFF(rate), EGRFW_LO_OPEN, EGRFW_V_0, EGRFW_V_1},
     {AD_OFF(brk_lo_rel), EGRFW_LO_OPEN, EGRFW_V_0, EGRFW_V_1},
     {AD_OFF(brk_hi_rel), 0u, EGRFW_V_1, EGRFW_V_10},
+    {AD_OFF(heal_rel), EGRFW_LO_OPEN, EGRFW_V_0, EGRFW_V_10},
     {AD_OFF(spring_max_A), 0u, EGRFW_V_0, EGRFW_V_BIG},
     {AD_OFF(jump_max_A), EGRFW_LO_OPEN, EGRFW_V_0, EGRFW_V_BIG},
     {AD_OFF(sample_min_rel), 0u, EGRFW_V_0, EGRFW_V_BIG},
@@ -25,6 +26,9 @@ int32_t egrfw_prec_adapt_init(egrfw_prec_adapt_t *a, const egrfw_prec_adapt_cfg_
     const int32_t r = egrfw_check_ranges(cfg, adapt_ranges, EGRFW_NROWS(adapt_ranges));
     if (r != EGRFW_OK) {
         return r;
+    }
+    if (cfg->heal_rel > cfg->brk_hi_rel) {
+        return EGRFW_BAD(egrfw_prec_adapt_cfg_t, heal_rel);
     }
     /* the window and the sample before it within the still spell (no history from before it) */
     if (cfg->still_n < cfg->lag_n + cfg->window_n) {
@@ -62,6 +66,29 @@ void egrfw_prec_adapt_forget(egrfw_prec_adapt_t *a)
     for (k = 0u; k < AD_N; k++) {
         v[k] = a->cal_A[AD_DIR(k)];
     }
+    a->drift = 0u;
+}
+
+/* 1: a band with both directions at least rel x their calibration (none for a zero one) */
+static uint8_t egrfw_prec_adapt_above(const egrfw_prec_adapt_t *a, float rel)
+{
+    const float *o = a->learned.brk_A[EGRFW_DIR_OPEN];
+    const float *c = a->learned.brk_A[EGRFW_DIR_CLOSE];
+    uint8_t b;
+    for (b = 0u; b < EGRFW_ADAPT_BANDS; b++) {
+        if (o[b] > 0.0f && c[b] > 0.0f && o[b] >= rel * a->cal_A[EGRFW_DIR_OPEN] &&
+            c[b] >= rel * a->cal_A[EGRFW_DIR_CLOSE]) {
+            return 1u;
+        }
+    }
+    return 0u;
+}
+
+/* after the learned values changed: set at the bound, held down to heal_rel */
+static void egrfw_prec_adapt_judge(egrfw_prec_adapt_t *a)
+{
+    a->drift = (uint8_t)(egrfw_prec_adapt_above(a, a->cfg->brk_hi_rel) ||
+                         (a->drift && egrfw_prec_adapt_above(a, a->cfg->heal_rel)));
 }
 
 int32_t egrfw_prec_adapt_restore(egrfw_prec_adapt_t *a, const egrfw_prec_adapt_learned_t *l)
@@ -75,6 +102,8 @@ int32_t egrfw_prec_adapt_restore(egrfw_prec_adapt_t *a, const egrfw_prec_adapt_l
         }
     }
     a->learned = *l;
+    a->drift = 0u;
+    egrfw_prec_adapt_judge(a);
     return EGRFW_OK;
 }
 
@@ -114,6 +143,7 @@ static void egrfw_prec_adapt_learn(egrfw_prec_adapt_t *a, float elastic_A)
     if (jump <= c->jump_max_A && brk >= c->sample_min_rel * cal) {
         *b = egrfw_clampf(*b + c->rate * (brk - *b), c->brk_lo_rel * cal, c->brk_hi_rel * cal);
         a->samples = (uint8_t)(a->samples + (a->samples < 255u));
+        egrfw_prec_adapt_judge(a);
     }
 }
 
@@ -177,20 +207,4 @@ float egrfw_prec_adapt_max_A(const egrfw_prec_adapt_t *a, uint8_t dir)
         m = egrfw_maxf(m, v[b]);
     }
     return m;
-}
-
-uint8_t egrfw_prec_adapt_drift(const egrfw_prec_adapt_t *a)
-{
-    const float hi = a->cfg->brk_hi_rel;
-    const float *o = a->learned.brk_A[EGRFW_DIR_OPEN];
-    const float *c = a->learned.brk_A[EGRFW_DIR_CLOSE];
-    uint8_t b;
-    for (b = 0u; b < EGRFW_ADAPT_BANDS; b++) {
-        /* both directions at the bound (a zero calibration gives no drift) */
-        if (o[b] > 0.0f && c[b] > 0.0f && o[b] >= hi * a->cal_A[EGRFW_DIR_OPEN] &&
-            c[b] >= hi * a->cal_A[EGRFW_DIR_CLOSE]) {
-            return 1u;
-        }
-    }
-    return 0u;
 }

@@ -1,8 +1,8 @@
 #include "test_util.h"
 #include "egrfw/prec_adapt.h"
 
-/* rate, lo, hi, spring_max, jump_max, sample_min, still_n, lag_n, window_n */
-static const egrfw_prec_adapt_cfg_t good = {0.5f, 0.5f, 1.5f, 1.0f, 3.0f, 0.3f, 3u, 1u, 2u};
+/* rate, lo, hi, heal, spring_max, jump_max, sample_min, still_n, lag_n, window_n */
+static const egrfw_prec_adapt_cfg_t good = {0.5f, 0.5f, 1.5f, 1.2f, 1.0f, 3.0f, 0.3f, 3u, 1u, 2u};
 /* the calibrated breakaways: opening 10 A, closing 8 A (the rest unused here) */
 static const egrfw_prec_brk_cfg_t cal = {10.0f, 8.0f, 2000.0f, 0.3f, 2.0e-3f, 0.5f, 2.0f};
 
@@ -19,7 +19,8 @@ static void test_adapt_init_bounds(void **state)
     const t_bound_t rows[] = {
         {AD(rate), 0.0f, 1.0f, T_LO_OPEN, 0, 0},
         {AD(brk_lo_rel), 0.0f, 1.0f, T_LO_OPEN, 0, 0},
-        {AD(brk_hi_rel), 1.0f, 10.0f, 0, 0, 0},
+        {AD(brk_hi_rel), 1.2f, 10.0f, 0, EGRFW_BAD(egrfw_prec_adapt_cfg_t, heal_rel), 0},  /* >= heal_rel */
+        {AD(heal_rel), 0.0f, 1.5f, T_LO_OPEN, 0, 0},  /* <= brk_hi_rel */
         {AD(spring_max_A), 0.0f, 0.0f, T_NO_HI, 0, 0},
         {AD(jump_max_A), 0.0f, 0.0f, T_LO_OPEN | T_NO_HI, 0, 0},
         {AD(sample_min_rel), 0.0f, 0.0f, T_NO_HI, 0, 0},
@@ -130,6 +131,7 @@ static void test_adapt_bounds_drift_and_spring(void **state)
     const float up[] = {0.0f, 28.0f, 29.0f, 30.0f};
     const float down[] = {0.0f, -28.0f, -29.0f, -30.0f};
     const float low[] = {0.0f, 3.0f, 3.5f, 4.0f};
+    const float mid[] = {0.0f, 9.0f, 10.0f, 11.0f};
     (void)state;
     start(&a, &good);
     (void)spell(&a, 60.0f, up, 4, 60.1f, 31.0f, 0.0f);  /* band 2 */
@@ -146,13 +148,16 @@ static void test_adapt_bounds_drift_and_spring(void **state)
     assert_int_equal(egrfw_prec_adapt_drift(&a), 1u);
     ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 62.5f), 0.5f * (5.0f - 4.0f), 1e-6f);
     ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 87.5f), 0.0f, 1e-6f);
-    (void)spell(&a, 60.0f, low, 4, 60.1f, 5.0f, 0.0f);
-    ASSERT_NEAR(a.learned.brk_A[0][2], 15.0f + 0.5f * (4.0f - 15.0f), 1e-6f);
+    (void)spell(&a, 60.0f, mid, 4, 60.1f, 12.0f, 0.0f);
+    ASSERT_NEAR(a.learned.brk_A[0][2], 13.0f, 1e-6f);  /* below the bound, above 1.2 x 10 */
+    assert_int_equal(egrfw_prec_adapt_drift(&a), 1u);   /* held */
+    (void)spell(&a, 60.1f, low, 4, 60.2f, 5.0f, 0.0f);
+    ASSERT_NEAR(a.learned.brk_A[0][2], 13.0f + 0.5f * (4.0f - 13.0f), 1e-6f);
     assert_int_equal(egrfw_prec_adapt_drift(&a), 0u);   /* healed */
-    ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 62.5f), -1.0f, 1e-6f);  /* (-0.5 - 4) / 2, bounded */
+    ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 62.5f), -1.0f, 1e-6f);  /* (-1.5 - 4) / 2, bounded */
     for (int k = 0; k < 6; k++) {
-        (void)spell(&a, 60.1f, low, 4, 60.0f, 5.0f, 0.0f);
-        (void)spell(&a, 60.0f, low, 4, 60.1f, 5.0f, 0.0f);
+        (void)spell(&a, 60.2f, low, 4, 60.1f, 5.0f, 0.0f);
+        (void)spell(&a, 60.1f, low, 4, 60.2f, 5.0f, 0.0f);
     }
     ASSERT_NEAR(a.learned.brk_A[0][2], 5.0f, 0.0f);       /* at least 0.5 x 10 */
     /* reset keeps the learned values, forget goes back to the calibration */
@@ -190,6 +195,10 @@ static void test_adapt_restore(void **state)
     assert_int_equal(egrfw_prec_adapt_restore(&a, &l), EGRFW_OK);
     ASSERT_NEAR(a.learned.brk_A[0][1], 15.0f, 0.0f);
     ASSERT_NEAR(a.learned.brk_A[1][0], 4.0f, 0.0f);
+    assert_int_equal(egrfw_prec_adapt_drift(&a), 1u);  /* band 1: 15 = 1.5 x 10 and 12 = 1.5 x 8, at the bound */
+    l.brk_A[1][1] = 11.0f;                             /* between heal and the bound: a fresh judgement */
+    assert_int_equal(egrfw_prec_adapt_restore(&a, &l), EGRFW_OK);
+    assert_int_equal(egrfw_prec_adapt_drift(&a), 0u);
     l.brk_A[0][2] = nextafterf(15.0f, 20.0f);
     assert_int_equal(egrfw_prec_adapt_restore(&a, &l),
                      (int32_t)(1u + offsetof(egrfw_prec_adapt_learned_t, brk_A) + 2u * sizeof(float)));

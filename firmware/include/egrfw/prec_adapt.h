@@ -14,7 +14,8 @@
  *   - the breakaway of a direction in the valve's band over its calibration: scales the
  *     Coulomb compensation of the approach law;
  *   - drift: a band in which both directions sit at brk_hi_rel (the symmetric part, soot and
- *     varnish, at its bound): the sticking-valve DTC's input. The learned values stay there.
+ *     varnish, at its bound), held until no band has both above heal_rel: the sticking-valve
+ *     DTC's input. The learned values stay at the bound.
  */
 #ifndef EGRFW_PREC_ADAPT_H
 #define EGRFW_PREC_ADAPT_H
@@ -30,6 +31,7 @@ typedef struct {
     float rate;            /* 1: weight of one breakaway sample (0.3), (0, 1] */
     float brk_lo_rel;      /* 1: learned breakaway at least this x calibration (0.6), (0, 1] */
     float brk_hi_rel;      /* 1: ... at most this x calibration, the drift bound (1.15), >= 1 */
+    float heal_rel;        /* 1: the drift heals once no band has both directions above this x calibration (1.08), (0, brk_hi_rel] */
     float spring_max_A;    /* A: bound of the spring correction of a band (1), >= 0 */
     float jump_max_A;      /* A: a window maximum reached by a larger one-sample step is no sample (8), > 0 */
     float sample_min_rel;  /* 1: a sample below this x calibration is no breakaway (0.3), >= 0 */
@@ -57,6 +59,7 @@ typedef struct {
     uint8_t opening;                   /* 1: the last count change opened */
     uint8_t still;                     /* still samples before this one (saturates) */
     uint8_t samples;                   /* breakaway samples taken since reset (saturates) */
+    uint8_t drift;                     /* 1: drifted to the bound (set there, kept down to heal_rel; follows the learned values) */
 } egrfw_prec_adapt_t;
 
 /* EGRFW_OK or 1 + offsetof(egrfw_prec_adapt_cfg_t, failing field). Starts from the calibration. */
@@ -89,8 +92,12 @@ static inline float egrfw_prec_adapt_cal_A(const egrfw_prec_adapt_t *a, uint8_t 
 {
     return a->cal_A[dir & 1u];
 }
-/* 1: a band's symmetric drift is at its bound */
-uint8_t egrfw_prec_adapt_drift(const egrfw_prec_adapt_t *a);
+/* 1: a band has both directions at brk_hi_rel (the symmetric drift at its bound), and since
+ * then always one band with both above heal_rel */
+static inline uint8_t egrfw_prec_adapt_drift(const egrfw_prec_adapt_t *a)
+{
+    return a->drift;
+}
 static inline const egrfw_prec_adapt_learned_t *egrfw_prec_adapt_learned(const egrfw_prec_adapt_t *a)
 {
     return &a->learned;
