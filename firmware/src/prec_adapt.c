@@ -52,7 +52,6 @@ void egrfw_prec_adapt_reset(egrfw_prec_adapt_t *a)
     a->pending = 0u;
     a->opening = 0u;
     a->still = 0u;
-    a->samples = 0u;
 }
 
 /* every learned value, its direction's calibration: k / EGRFW_ADAPT_BANDS */
@@ -142,7 +141,6 @@ static void egrfw_prec_adapt_learn(egrfw_prec_adapt_t *a, float elastic_A)
     const float brk = egrfw_prec_adapt_peak(a, s, &jump) - s * elastic_A;
     if (jump <= c->jump_max_A && brk >= c->sample_min_rel * cal) {
         *b = egrfw_clampf(*b + c->rate * (brk - *b), c->brk_lo_rel * cal, c->brk_hi_rel * cal);
-        a->samples = (uint8_t)(a->samples + (a->samples < 255u));
         egrfw_prec_adapt_judge(a);
     }
 }
@@ -150,7 +148,7 @@ static void egrfw_prec_adapt_learn(egrfw_prec_adapt_t *a, float elastic_A)
 uint8_t egrfw_prec_adapt_step(egrfw_prec_adapt_t *a, float pos_pct, float i_A, uint8_t learn)
 {
     const uint8_t ok = (uint8_t)(learn && egrfw_isfinite(i_A));
-    a->hist[a->head] = ok ? egrfw_clampf(i_A, -1.0e4f, 1.0e4f) : 0.0f;
+    a->hist[a->head] = ok ? i_A : 0.0f;
     a->pending = 0u;
     if (pos_pct != a->pos_last_pct) {
         a->pending = (uint8_t)(ok && a->still >= a->cfg->still_n);

@@ -72,7 +72,6 @@ static void test_adapt_learns_an_opening_breakaway(void **state)
     ASSERT_NEAR(a.learned.brk_A[0][1], 10.0f + 0.5f * (8.0f - 10.0f), 1e-6f);
     ASSERT_NEAR(a.learned.brk_A[0][0], 10.0f, 0.0f);
     ASSERT_NEAR(a.learned.brk_A[1][1], 8.0f, 0.0f);
-    assert_int_equal(a.samples, 1u);
     ASSERT_NEAR(egrfw_prec_adapt_brk_A(&a, EGRFW_DIR_OPEN, 30.0f), 9.0f, 1e-6f);
     ASSERT_NEAR(egrfw_prec_adapt_brk_A(&a, EGRFW_DIR_OPEN, 20.0f), 10.0f, 0.0f);
     ASSERT_NEAR(egrfw_prec_adapt_max_A(&a, EGRFW_DIR_OPEN), 10.0f, 0.0f);
@@ -92,7 +91,6 @@ static void test_adapt_learns_a_closing_breakaway_and_bands(void **state)
     ASSERT_NEAR(a.learned.brk_A[1][3], 8.0f + 0.5f * (9.0f - 8.0f), 1e-6f);
     assert_int_equal(spell(&a, -1.0f, down, 4, -1.1f, -9.0f, -2.0f), 1u);  /* 6 A below -2 A */
     ASSERT_NEAR(a.learned.brk_A[1][0], 8.0f + 0.5f * (6.0f - 8.0f), 1e-6f);
-    assert_int_equal(a.samples, 2u);
 }
 
 /* no sample: a spell shorter than still_n, a step larger than jump_max_A, a breakaway below
@@ -119,8 +117,9 @@ static void test_adapt_refuses_what_is_no_breakaway(void **state)
     }
     assert_int_equal(egrfw_prec_adapt_step(&a, 30.6f, 11.0f, 1u), 0u);     /* learn 0 restarted the spell */
     egrfw_prec_adapt_take(&a, 0.0f);
-    assert_int_equal(a.samples, 0u);
-    ASSERT_NEAR(a.learned.brk_A[0][1], 10.0f, 0.0f);
+    for (int k = 0; k < 2 * EGRFW_ADAPT_BANDS; k++) {
+        ASSERT_NEAR(a.learned.brk_A[k / EGRFW_ADAPT_BANDS][k % EGRFW_ADAPT_BANDS], (k < EGRFW_ADAPT_BANDS) ? 10.0f : 8.0f, 0.0f);
+    }
 }
 
 /* the learned values stay within [lo, hi] x calibration; drift: a band with both directions
@@ -163,7 +162,6 @@ static void test_adapt_bounds_drift_and_spring(void **state)
     /* reset keeps the learned values, forget goes back to the calibration */
     egrfw_prec_adapt_reset(&a);
     ASSERT_NEAR(a.learned.brk_A[0][2], 5.0f, 0.0f);
-    assert_int_equal(a.samples, 0u);
     egrfw_prec_adapt_forget(&a);
     ASSERT_NEAR(a.learned.brk_A[0][2], 10.0f, 0.0f);
     ASSERT_NEAR(a.learned.brk_A[1][2], 8.0f, 0.0f);

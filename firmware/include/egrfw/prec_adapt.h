@@ -58,7 +58,6 @@ typedef struct {
     uint8_t pending;                   /* 1: this sample is a motion start to learn from (egrfw_prec_adapt_take) */
     uint8_t opening;                   /* 1: the last count change opened */
     uint8_t still;                     /* still samples before this one (saturates) */
-    uint8_t samples;                   /* breakaway samples taken since reset (saturates) */
     uint8_t drift;                     /* 1: drifted to the bound (set there, kept down to heal_rel; follows the learned values) */
 } egrfw_prec_adapt_t;
 
