@@ -19,6 +19,9 @@ static const egrfw_range_t adapt_ranges[] = {
 };
 
 #define AD_MASK (EGRFW_ADAPT_HIST - 1u)
+#if EGRFW_ADAPT_BANDS != 4
+#error "egrfw_prec_adapt_judge takes the largest of 4 bands"
+#endif
 
 int32_t egrfw_prec_adapt_init(egrfw_prec_adapt_t *a, const egrfw_prec_adapt_cfg_t *cfg,
                               const egrfw_prec_brk_cfg_t *cal)
@@ -51,12 +54,64 @@ void egrfw_prec_adapt_reset(egrfw_prec_adapt_t *a)
     a->head = 0u;
     a->pending = 0u;
     a->opening = 0u;
+    a->peak_A = 0.0f;
     a->still = 0u;
 }
 
 /* every learned value, its direction's calibration: k / EGRFW_ADAPT_BANDS */
 #define AD_N (2u * EGRFW_ADAPT_BANDS)
 #define AD_DIR(k) ((uint8_t)((k) / EGRFW_ADAPT_BANDS))
+
+/* every learned value, its direction's calibration: k / EGRFW_ADAPT_BANDS */
+#define AD_N (2u * EGRFW_ADAPT_BANDS)
+#define AD_DIR(k) ((uint8_t)((k) / EGRFW_ADAPT_BANDS))
+
+/* 1: direction d of band b at least rel x its calibration (never for a zero one) */
+static uint8_t egrfw_prec_adapt_at(const egrfw_prec_adapt_t *a, uint8_t d, uint8_t b, float rel)
+{
+    const float v = a->learned.brk_A[d][b];
+    return (uint8_t)(v > 0.0f && v >= rel * a->cal_A[d]);
+}
+
+static float egrfw_prec_adapt_rel_of(const egrfw_prec_adapt_t *a, uint8_t d, uint8_t b)
+{
+    return (a->cal_A[d] > 0.0f) ? a->learned.brk_A[d][b] / a->cal_A[d] - 1.0f : 0.0f;
+}
+
+/* band b changed: its spring correction (the antisymmetric part, bounded), its ratios, its
+ * drift (set when both directions are at the bound, cleared when one is below heal_rel) */
+static void egrfw_prec_adapt_judge(egrfw_prec_adapt_t *a, uint8_t b)
+{
+    const egrfw_prec_adapt_cfg_t *c = a->cfg;
+    const float d = 0.5f * ((a->learned.brk_A[EGRFW_DIR_OPEN][b] - a->cal_A[EGRFW_DIR_OPEN]) -
+                            (a->learned.brk_A[EGRFW_DIR_CLOSE][b] - a->cal_A[EGRFW_DIR_CLOSE]));
+    const uint8_t bit = (uint8_t)(1u << b);
+    uint8_t k;
+    a->spring_A[b] = egrfw_clampf(d, -c->spring_max_A, c->spring_max_A);
+    for (k = 0u; k < 2u; k++) {
+        const float *v = a->learned.brk_A[k];
+        a->rel[k][b] = egrfw_prec_adapt_rel_of(a, k, b);
+        a->top_A[k] = egrfw_maxf(egrfw_maxf(v[0], v[1]), egrfw_maxf(v[2], v[3]));
+    }
+    if (egrfw_prec_adapt_at(a, EGRFW_DIR_OPEN, b, c->brk_hi_rel) && egrfw_prec_adapt_at(a, EGRFW_DIR_CLOSE, b, c->brk_hi_rel)) {
+        a->high |= bit;
+    } else if (!egrfw_prec_adapt_at(a, EGRFW_DIR_OPEN, b, c->heal_rel) ||
+               !egrfw_prec_adapt_at(a, EGRFW_DIR_CLOSE, b, c->heal_rel)) {
+        a->high &= (uint8_t)~bit;
+    } else {
+        /* between: as it was */
+    }
+}
+
+/* all of them afresh (forget, restore) */
+static void egrfw_prec_adapt_judge_all(egrfw_prec_adapt_t *a)
+{
+    uint8_t b;
+    a->high = 0u;
+    for (b = 0u; b < EGRFW_ADAPT_BANDS; b++) {
+        egrfw_prec_adapt_judge(a, b);
+    }
+}
 
 void egrfw_prec_adapt_forget(egrfw_prec_adapt_t *a)
 {
@@ -65,29 +120,7 @@ void egrfw_prec_adapt_forget(egrfw_prec_adapt_t *a)
     for (k = 0u; k < AD_N; k++) {
         v[k] = a->cal_A[AD_DIR(k)];
     }
-    a->drift = 0u;
-}
-
-/* 1: a band with both directions at least rel x their calibration (none for a zero one) */
-static uint8_t egrfw_prec_adapt_above(const egrfw_prec_adapt_t *a, float rel)
-{
-    const float *o = a->learned.brk_A[EGRFW_DIR_OPEN];
-    const float *c = a->learned.brk_A[EGRFW_DIR_CLOSE];
-    uint8_t b;
-    for (b = 0u; b < EGRFW_ADAPT_BANDS; b++) {
-        if (o[b] > 0.0f && c[b] > 0.0f && o[b] >= rel * a->cal_A[EGRFW_DIR_OPEN] &&
-            c[b] >= rel * a->cal_A[EGRFW_DIR_CLOSE]) {
-            return 1u;
-        }
-    }
-    return 0u;
-}
-
-/* after the learned values changed: set at the bound, held down to heal_rel */
-static void egrfw_prec_adapt_judge(egrfw_prec_adapt_t *a)
-{
-    a->drift = (uint8_t)(egrfw_prec_adapt_above(a, a->cfg->brk_hi_rel) ||
-                         (a->drift && egrfw_prec_adapt_above(a, a->cfg->heal_rel)));
+    egrfw_prec_adapt_judge_all(a);
 }
 
 int32_t egrfw_prec_adapt_restore(egrfw_prec_adapt_t *a, const egrfw_prec_adapt_learned_t *l)
@@ -101,18 +134,12 @@ int32_t egrfw_prec_adapt_restore(egrfw_prec_adapt_t *a, const egrfw_prec_adapt_l
         }
     }
     a->learned = *l;
-    a->drift = 0u;
-    egrfw_prec_adapt_judge(a);
+    egrfw_prec_adapt_judge_all(a);
     return EGRFW_OK;
 }
 
-static uint8_t egrfw_prec_adapt_band(float x_pct)
-{
-    const float u = x_pct * (0.01f * (float)EGRFW_ADAPT_BANDS);
-    return (u > 0.0f) ? (uint8_t)egrfw_minf(u, (float)(EGRFW_ADAPT_BANDS - 1u)) : 0u;
-}
-
-/* The window's largest current in direction s, its one-sample rise in *jump_A. */
+/* The window's largest current in direction s (the motion start at head), its one-sample
+ * rise in *jump_A. */
 static float egrfw_prec_adapt_peak(const egrfw_prec_adapt_t *a, float s, float *jump_A)
 {
     const egrfw_prec_adapt_cfg_t *c = a->cfg;
@@ -129,80 +156,45 @@ static float egrfw_prec_adapt_peak(const egrfw_prec_adapt_t *a, float s, float *
     return peak;
 }
 
-/* a motion start: learn the breakaway of its direction in the band the valve stood in */
-static void egrfw_prec_adapt_learn(egrfw_prec_adapt_t *a, float elastic_A)
-{
-    const egrfw_prec_adapt_cfg_t *c = a->cfg;
-    const uint8_t dir = a->opening ? EGRFW_DIR_OPEN : EGRFW_DIR_CLOSE;
-    const float s = a->opening ? 1.0f : -1.0f;
-    const float cal = a->cal_A[dir];
-    float *b = &a->learned.brk_A[dir][egrfw_prec_adapt_band(a->still_pct)];
-    float jump = 0.0f;
-    const float brk = egrfw_prec_adapt_peak(a, s, &jump) - s * elastic_A;
-    if (jump <= c->jump_max_A && brk >= c->sample_min_rel * cal) {
-        *b = egrfw_clampf(*b + c->rate * (brk - *b), c->brk_lo_rel * cal, c->brk_hi_rel * cal);
-        egrfw_prec_adapt_judge(a);
-    }
-}
-
 uint8_t egrfw_prec_adapt_step(egrfw_prec_adapt_t *a, float pos_pct, float i_A, uint8_t learn)
 {
-    const uint8_t ok = (uint8_t)(learn && egrfw_isfinite(i_A));
-    a->hist[a->head] = ok ? i_A : 0.0f;
-    a->pending = 0u;
-    if (pos_pct != a->pos_last_pct) {
-        a->pending = (uint8_t)(ok && a->still >= a->cfg->still_n);
-        a->opening = (uint8_t)(pos_pct > a->pos_last_pct);
-        a->still_pct = a->pos_last_pct;
-        a->still = 0u;
-    } else {
-        a->still = (uint8_t)(a->still + (a->still < 255u));
-    }
-    if (!ok) {
+    if (!learn || !egrfw_isfinite(i_A)) {
         a->still = 0u;  /* a breakaway needs a still spell seen whole */
+        a->pos_last_pct = pos_pct;
+        return a->pending;
+    }
+    a->hist[a->head] = i_A;
+    if (pos_pct == a->pos_last_pct) {
+        a->still = (uint8_t)(a->still + (a->still < 255u));
+    } else {
+        if (a->still >= a->cfg->still_n) {
+            /* a motion start: its window now (the ring moves on), the rest when taken */
+            const float s = (pos_pct > a->pos_last_pct) ? 1.0f : -1.0f;
+            float jump = 0.0f;
+            a->peak_A = egrfw_prec_adapt_peak(a, s, &jump);
+            a->pending = (uint8_t)(jump <= a->cfg->jump_max_A);
+            a->opening = (uint8_t)(s > 0.0f);
+            a->still_pct = a->pos_last_pct;
+        }
+        a->still = 0u;
     }
     a->pos_last_pct = pos_pct;
+    a->head = (uint8_t)((a->head + 1u) & AD_MASK);
     return a->pending;
 }
 
 void egrfw_prec_adapt_take(egrfw_prec_adapt_t *a, float elastic_A)
 {
-    if (a->pending && egrfw_isfinite(elastic_A)) {
-        egrfw_prec_adapt_learn(a, elastic_A);
+    const egrfw_prec_adapt_cfg_t *c = a->cfg;
+    const uint8_t dir = a->opening ? EGRFW_DIR_OPEN : EGRFW_DIR_CLOSE;
+    const float cal = a->cal_A[dir];
+    const uint8_t band = egrfw_prec_adapt_band(a->still_pct);
+    float *b = &a->learned.brk_A[dir][band];
+    const float brk = a->peak_A - (a->opening ? elastic_A : -elastic_A);
+    if (a->pending && egrfw_isfinite(elastic_A) && brk >= c->sample_min_rel * cal) {
+        *b = egrfw_clampf(*b + c->rate * (brk - *b), c->brk_lo_rel * cal, c->brk_hi_rel * cal);
+        egrfw_prec_adapt_judge(a, band);
     }
     a->pending = 0u;
-    a->head = (uint8_t)((a->head + 1u) & AD_MASK);
 }
 
-static float egrfw_prec_adapt_band_spring(const egrfw_prec_adapt_t *a, uint8_t b)
-{
-    const float d = 0.5f * ((a->learned.brk_A[EGRFW_DIR_OPEN][b] - a->cal_A[EGRFW_DIR_OPEN]) -
-                            (a->learned.brk_A[EGRFW_DIR_CLOSE][b] - a->cal_A[EGRFW_DIR_CLOSE]));
-    return egrfw_clampf(d, -a->cfg->spring_max_A, a->cfg->spring_max_A);
-}
-
-float egrfw_prec_adapt_spring(const egrfw_prec_adapt_t *a, float x_pct)
-{
-    /* linear between the band centres, constant beyond the outer ones */
-    const float u = egrfw_clampf(x_pct * (0.01f * (float)EGRFW_ADAPT_BANDS) - 0.5f, 0.0f,
-                                 (float)(EGRFW_ADAPT_BANDS - 1u));
-    const uint8_t k = (uint8_t)egrfw_minf(u, (float)(EGRFW_ADAPT_BANDS - 2u));
-    const float lo = egrfw_prec_adapt_band_spring(a, k);
-    return lo + (egrfw_prec_adapt_band_spring(a, (uint8_t)(k + 1u)) - lo) * (u - (float)k);
-}
-
-float egrfw_prec_adapt_brk_A(const egrfw_prec_adapt_t *a, uint8_t dir, float x_pct)
-{
-    return a->learned.brk_A[dir & 1u][egrfw_prec_adapt_band(x_pct)];
-}
-
-float egrfw_prec_adapt_max_A(const egrfw_prec_adapt_t *a, uint8_t dir)
-{
-    const float *v = a->learned.brk_A[dir & 1u];
-    float m = v[0];
-    uint8_t b;
-    for (b = 1u; b < EGRFW_ADAPT_BANDS; b++) {
-        m = egrfw_maxf(m, v[b]);
-    }
-    return m;
-}

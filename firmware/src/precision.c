@@ -96,6 +96,9 @@ void egrfw_precision_reset(egrfw_precision_t *p)
     p->e = 0.0f;
     p->ref_last = 0.0f;
     p->kin_ref = 0.0f;
+    p->adapt_ff_A = 0.0f;
+    p->adapt_coulomb_A[EGRFW_DIR_OPEN] = 0.0f;
+    p->adapt_coulomb_A[EGRFW_DIR_CLOSE] = 0.0f;
     p->ff_A = 0.0f;
     p->i_ref = 0.0f;
     p->i_meas_A = 0.0f;
@@ -104,6 +107,8 @@ void egrfw_precision_reset(egrfw_precision_t *p)
     p->started = 0u;
 }
 
+static void egrfw_prec_adapt_refresh(egrfw_precision_t *p);
+
 void egrfw_precision_forget(egrfw_precision_t *p)
 {
     egrfw_prec_brk_forget(&p->brk);
@@ -111,6 +116,7 @@ void egrfw_precision_forget(egrfw_precision_t *p)
     egrfw_prec_inertia_forget(&p->inertia);
     egrfw_prec_lag_forget(&p->lag);
     egrfw_prec_adapt_forget(&p->adapt);
+    egrfw_prec_adapt_refresh(p);
 }
 
 void egrfw_precision_save(const egrfw_precision_t *p, egrfw_prec_learned_t *out)
@@ -132,6 +138,7 @@ int32_t egrfw_precision_restore(egrfw_precision_t *p, const egrfw_prec_learned_t
     const int32_t r_inertia = LEARNED_IN(inertia, egrfw_prec_inertia_restore(&p->inertia, &in->inertia));
     const int32_t r_lag = LEARNED_IN(lag, egrfw_prec_lag_restore(&p->lag, &in->lag));
     const int32_t r_adapt = LEARNED_IN(adapt, egrfw_prec_adapt_restore(&p->adapt, &in->adapt));
+    egrfw_prec_adapt_refresh(p);
     if (r_brk != EGRFW_OK) {
         return r_brk;
     }
@@ -153,10 +160,21 @@ static float egrfw_prec_elastic_cal(const egrfw_precision_t *p, float x)
     return 0.5f * (egrfw_table_at(&p->ff_open, x) + egrfw_table_at(&p->ff_close, x));
 }
 
-/* ... with the learned spring correction (SETTLE, PULSE, HOLD). */
+/* ... with the learned spring correction at the set point (SETTLE, PULSE, HOLD). */
 static float egrfw_prec_elastic(const egrfw_precision_t *p, float x)
 {
-    return egrfw_prec_elastic_cal(p, x) + egrfw_prec_adapt_spring(&p->adapt, x);
+    return egrfw_prec_elastic_cal(p, x) + p->adapt_ff_A;
+}
+
+/* The adaptation's corrections at the set point: the spring's, the Coulomb level's per
+ * direction (coulomb_A (learned / calibrated - 1)); once per set point and per change. */
+static void egrfw_prec_adapt_refresh(egrfw_precision_t *p)
+{
+    const float c = p->cfg->approach.coulomb_A;
+    const uint8_t b = egrfw_prec_adapt_band(p->ref_last);
+    p->adapt_ff_A = egrfw_prec_adapt_spring(&p->adapt, b);
+    p->adapt_coulomb_A[EGRFW_DIR_OPEN] = c * egrfw_prec_adapt_rel(&p->adapt, EGRFW_DIR_OPEN, b);
+    p->adapt_coulomb_A[EGRFW_DIR_CLOSE] = -c * egrfw_prec_adapt_rel(&p->adapt, EGRFW_DIR_CLOSE, b);
 }
 
 /* The first step after reset: the valve taken as standing, the set point as new. */
@@ -171,6 +189,7 @@ static void egrfw_prec_new_setpoint(egrfw_precision_t *p, float ref_pct)
 {
     p->ref_last = ref_pct;
     p->kin_ref = egrfw_table_at(&p->kin, ref_pct);  /* the approach law's, per set point */
+    egrfw_prec_adapt_refresh(p);
     egrfw_prec_pulse_cancel(&p->pulse);
     egrfw_prec_emf_stop(&p->emf);
     if (!egrfw_prec_gen_running(&p->gen)) {
@@ -195,15 +214,6 @@ static void egrfw_prec_learn_move(egrfw_precision_t *p, float s, float ff, float
                         egrfw_prec_speed_prev(&p->speed), egrfw_prec_speed_dy(&p->speed), vs);
 }
 
-/* The Coulomb compensation's change with the learned breakaway of the direction at the
- * valve's band: coulomb_A (learned / calibrated - 1), none for a zero calibration. */
-static float egrfw_prec_coulomb_adapt(const egrfw_precision_t *p, float s, uint8_t dir)
-{
-    const float cal = egrfw_prec_adapt_cal_A(&p->adapt, dir);
-    const float brk = egrfw_prec_adapt_brk_A(&p->adapt, dir, p->x_est);
-    return (cal > 0.0f) ? s * p->cfg->approach.coulomb_A * (brk / cal - 1.0f) : 0.0f;
-}
-
 /* MOVE: approach and brake on the directional spring feed-forward, preloaded while stuck;
  * to SETTLE once inside e_move and slow enough to stop within the hold band (checked
  * first: the step that leaves needs no approach law, only the learners and the preload's). */
@@ -213,8 +223,7 @@ static float egrfw_prec_move(egrfw_precision_t *p, float pos_pct)
     const float ae = egrfw_prec_absf(p->e);
     const float s = (p->e >= 0.0f) ? 1.0f : -1.0f;
     const uint8_t dir = (uint8_t)(s < 0.0f);
-    const float ff = egrfw_table_at((s > 0.0f) ? &p->ff_open : &p->ff_close, p->x_est) +
-                     egrfw_prec_adapt_spring(&p->adapt, p->x_est);
+    const float ff = egrfw_table_at((s > 0.0f) ? &p->ff_open : &p->ff_close, p->x_est) + p->adapt_ff_A;
     const float kx = egrfw_prec_approach_kin(&p->approach, egrfw_table_at(&p->kin, p->x_est));
     /* lag-free from the back-EMF observer once it runs, else from the counts */
     const float vs = egrfw_prec_emf_valid(&p->emf) ? egrfw_prec_emf_speed(&p->emf, kx) : egrfw_prec_speed_v(&p->speed);
@@ -225,7 +234,7 @@ static float egrfw_prec_move(egrfw_precision_t *p, float pos_pct)
     if (!leave) {
         u = egrfw_prec_approach_step(&p->approach, s, ae, ff, p->kin_ref, kx, vs,
                                      egrfw_prec_inertia_jk(&p->inertia)) +
-            egrfw_prec_coulomb_adapt(p, s, dir);
+            p->adapt_coulomb_A[dir];
     }
     egrfw_prec_learn_move(p, s, ff, vs, kx, pos_pct);
     /* leaving, the preload's current is not used: only what it learns on a breakaway */
@@ -316,10 +325,11 @@ float egrfw_precision_step(egrfw_precision_t *p, float ref_pct, float pos_pct)
         egrfw_prec_start(p, ref_pct, pos_pct);
     }
     egrfw_prec_speed_step(&p->speed, pos_pct);
-    if (egrfw_prec_adapt_step(&p->adapt, pos_pct, p->i_meas_A, 1u)) {
+    /* learning out of MOVE only (off its busy samples: MOVE's own starts are steps to the
+     * law's current, no breakaway samples anyway) */
+    if (egrfw_prec_adapt_step(&p->adapt, pos_pct, p->i_meas_A, (uint8_t)(p->phase != EGRFW_PREC_MOVE))) {
         egrfw_prec_adapt_take(&p->adapt, egrfw_prec_elastic_cal(p, egrfw_prec_adapt_still_pct(&p->adapt)));
-    } else {
-        egrfw_prec_adapt_take(&p->adapt, 0.0f);
+        egrfw_prec_adapt_refresh(p);
     }
     p->x_est = pos_pct + egrfw_prec_lag_s(&p->lag) * egrfw_prec_speed_v(&p->speed);
     p->e = ref_pct - p->x_est;

@@ -563,8 +563,8 @@ static void test_adaptation_power_cycle(void **state)
     assert_int_equal(egrfw_ctrl_restore(&after, &nvm), EGRFW_OK);
     egrfw_ctrl_save(&after, &again);
     assert_memory_equal(&again.precision.adapt, &nvm.precision.adapt, sizeof nvm.precision.adapt);
-    /* the spring correction of band 1 (37.5 %): ((1.1 - 1) o - (0.9 - 1) c) / 2, bounded */
-    ASSERT_NEAR(egrfw_prec_adapt_spring(&after.prec.adapt, 37.5f),
+    /* the spring correction of band 1 (25..50 %): ((1.1 - 1) o - (0.9 - 1) c) / 2, bounded */
+    ASSERT_NEAR(egrfw_prec_adapt_spring(&after.prec.adapt, 1u),
                 fminf(0.5f * (0.1f * o + 0.1f * cfg.precision.breakaway.close_A),
                            cfg.precision.adapt.spring_max_A), 1e-5f);
     bad = nvm;

@@ -72,11 +72,12 @@ static void test_adapt_learns_an_opening_breakaway(void **state)
     ASSERT_NEAR(a.learned.brk_A[0][1], 10.0f + 0.5f * (8.0f - 10.0f), 1e-6f);
     ASSERT_NEAR(a.learned.brk_A[0][0], 10.0f, 0.0f);
     ASSERT_NEAR(a.learned.brk_A[1][1], 8.0f, 0.0f);
-    ASSERT_NEAR(egrfw_prec_adapt_brk_A(&a, EGRFW_DIR_OPEN, 30.0f), 9.0f, 1e-6f);
-    ASSERT_NEAR(egrfw_prec_adapt_brk_A(&a, EGRFW_DIR_OPEN, 20.0f), 10.0f, 0.0f);
+    assert_int_equal(egrfw_prec_adapt_band(30.0f), 1u);
+    ASSERT_NEAR(egrfw_prec_adapt_rel(&a, EGRFW_DIR_OPEN, 1u), -0.1f, 1e-6f);
+    ASSERT_NEAR(egrfw_prec_adapt_rel(&a, EGRFW_DIR_OPEN, 0u), 0.0f, 0.0f);
     ASSERT_NEAR(egrfw_prec_adapt_max_A(&a, EGRFW_DIR_OPEN), 10.0f, 0.0f);
     ASSERT_NEAR(egrfw_prec_adapt_max_A(&a, EGRFW_DIR_CLOSE), 8.0f, 0.0f);
-    ASSERT_NEAR(egrfw_prec_adapt_cal_A(&a, EGRFW_DIR_CLOSE), 8.0f, 0.0f);
+    ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 1u), -0.5f, 1e-6f);  /* (9 - 10) / 2 */
 }
 
 /* closing: the current below the spring counts; band 3 at the top end, band 0 at and below 0 */
@@ -106,16 +107,15 @@ static void test_adapt_refuses_what_is_no_breakaway(void **state)
     (void)state;
     start(&a, &good);
     assert_int_equal(spell(&a, 30.0f, ramp, 2, 30.1f, 11.0f, 0.0f), 0u);   /* 2 still samples only */
-    assert_int_equal(spell(&a, 30.1f, step, 4, 30.2f, 11.0f, 0.0f), 1u);   /* the peak by a 10 A step */
+    assert_int_equal(spell(&a, 30.1f, step, 4, 30.2f, 11.0f, 0.0f), 0u);   /* the peak by a 10 A step: not pending */
     assert_int_equal(spell(&a, 30.2f, small, 4, 30.3f, 3.0f, 0.0f), 1u);   /* 2 A < 0.3 x 10 */
     assert_int_equal(spell(&a, 30.3f, nan_in, 4, 30.4f, 11.0f, 0.0f), 0u); /* 1 still sample after the NaN */
-    ASSERT_NEAR(a.hist[(a.head + 5u) & 7u], 0.0f, 0.0f);                  /* the NaN kept as 0 */
     assert_int_equal(spell(&a, 30.4f, ramp, 4, 30.5f, 11.0f, t_nanf()), 1u);
     for (int k = 0; k < 4; k++) {
         assert_int_equal(egrfw_prec_adapt_step(&a, 30.5f, 9.0f, (uint8_t)(k != 2)), 0u);
         egrfw_prec_adapt_take(&a, 0.0f);
     }
-    assert_int_equal(egrfw_prec_adapt_step(&a, 30.6f, 11.0f, 1u), 0u);     /* learn 0 restarted the spell */
+    assert_int_equal(egrfw_prec_adapt_step(&a, 30.6f, 11.0f, 1u), 0u);  /* learn 0 restarted the spell */
     egrfw_prec_adapt_take(&a, 0.0f);
     for (int k = 0; k < 2 * EGRFW_ADAPT_BANDS; k++) {
         ASSERT_NEAR(a.learned.brk_A[k / EGRFW_ADAPT_BANDS][k % EGRFW_ADAPT_BANDS], (k < EGRFW_ADAPT_BANDS) ? 10.0f : 8.0f, 0.0f);
@@ -138,22 +138,23 @@ static void test_adapt_bounds_drift_and_spring(void **state)
     ASSERT_NEAR(egrfw_prec_adapt_max_A(&a, EGRFW_DIR_OPEN), 15.0f, 0.0f);  /* the largest band (not the first) */
     assert_int_equal(egrfw_prec_adapt_drift(&a), 0u);   /* the closing direction not yet */
     /* open +5 A over its calibration, close 0: the spring correction +2.5, bounded at 1 A */
-    ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 62.5f), 1.0f, 1e-6f);
-    ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 50.0f), 0.5f, 1e-6f);   /* half-way to band 1's 0 */
-    ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 100.0f), 0.0f, 1e-6f);  /* band 3 beyond its centre */
-    ASSERT_NEAR(egrfw_prec_adapt_spring(&a, -5.0f), 0.0f, 1e-6f);
+    ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 2u), 1.0f, 1e-6f);
+    ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 1u), 0.0f, 1e-6f);
+    assert_int_equal(egrfw_prec_adapt_band(100.0f), 3u);
+    assert_int_equal(egrfw_prec_adapt_band(-5.0f), 0u);
+    assert_int_equal(egrfw_prec_adapt_band(50.0f), 2u);
     (void)spell(&a, 60.1f, down, 4, 60.0f, -31.0f, 0.0f);
     ASSERT_NEAR(a.learned.brk_A[1][2], 12.0f, 0.0f);     /* 1.5 x 8 */
     assert_int_equal(egrfw_prec_adapt_drift(&a), 1u);
-    ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 62.5f), 0.5f * (5.0f - 4.0f), 1e-6f);
-    ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 87.5f), 0.0f, 1e-6f);
+    ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 2u), 0.5f * (5.0f - 4.0f), 1e-6f);
+    ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 3u), 0.0f, 1e-6f);
     (void)spell(&a, 60.0f, mid, 4, 60.1f, 12.0f, 0.0f);
     ASSERT_NEAR(a.learned.brk_A[0][2], 13.0f, 1e-6f);  /* below the bound, above 1.2 x 10 */
     assert_int_equal(egrfw_prec_adapt_drift(&a), 1u);   /* held */
     (void)spell(&a, 60.1f, low, 4, 60.2f, 5.0f, 0.0f);
     ASSERT_NEAR(a.learned.brk_A[0][2], 13.0f + 0.5f * (4.0f - 13.0f), 1e-6f);
     assert_int_equal(egrfw_prec_adapt_drift(&a), 0u);   /* healed */
-    ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 62.5f), -1.0f, 1e-6f);  /* (-1.5 - 4) / 2, bounded */
+    ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 2u), -1.0f, 1e-6f);  /* (-1.5 - 4) / 2, bounded */
     for (int k = 0; k < 6; k++) {
         (void)spell(&a, 60.2f, low, 4, 60.1f, 5.0f, 0.0f);
         (void)spell(&a, 60.1f, low, 4, 60.2f, 5.0f, 0.0f);
@@ -177,10 +178,24 @@ static void test_adapt_zero_calibration(void **state)
     zero.close_A = 0.0f;
     assert_int_equal(egrfw_prec_adapt_init(&a, &good, &zero), EGRFW_OK);
     assert_int_equal(egrfw_prec_adapt_drift(&a), 0u);
-    ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 50.0f), 0.0f, 0.0f);
-    a.learned.brk_A[1][1] = 0.0f;
-    a.learned.brk_A[0][1] = 1.0f;  /* (not reachable: the drift needs both above 0) */
-    assert_int_equal(egrfw_prec_adapt_drift(&a), 0u);
+    ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 2u), 0.0f, 0.0f);
+    ASSERT_NEAR(egrfw_prec_adapt_rel(&a, EGRFW_DIR_CLOSE, 2u), 0.0f, 0.0f);
+    /* restored at 0 (the only value within [lo, hi] x 0): still no drift */
+    {
+        egrfw_prec_adapt_learned_t l;
+        memset(&l, 0, sizeof l);
+        assert_int_equal(egrfw_prec_adapt_restore(&a, &l), EGRFW_OK);
+        assert_int_equal(egrfw_prec_adapt_drift(&a), 0u);
+        /* one direction above 0 (not reachable): the other still at 0 */
+        zero.open_A = 1.0f;
+        assert_int_equal(egrfw_prec_adapt_init(&a, &good, &zero), EGRFW_OK);
+        for (int k = 0; k < EGRFW_ADAPT_BANDS; k++) {
+            l.brk_A[0][k] = 1.0f;
+        }
+        l.brk_A[0][1] = 1.5f;  /* at its bound */
+        assert_int_equal(egrfw_prec_adapt_restore(&a, &l), EGRFW_OK);
+        assert_int_equal(egrfw_prec_adapt_drift(&a), 0u);
+    }
 }
 
 /* restore takes values within [lo, hi] x calibration, refuses the first other with its field */

@@ -9,13 +9,14 @@
  * its direction and position band by `rate` towards it, within [brk_lo_rel, brk_hi_rel] x
  * the end-of-line calibration of that direction. What it gives the controller:
  *   - the spring correction of a band, the antisymmetric part of the two directions'
- *     breakaways against their calibration ((d_open - d_close) / 2, within +-spring_max_A),
- *     interpolated between the band centres: added to both spring feed-forward tables;
+ *     breakaways against their calibration ((d_open - d_close) / 2, within +-spring_max_A):
+ *     added to both spring feed-forward tables;
  *   - the breakaway of a direction in the valve's band over its calibration: scales the
  *     Coulomb compensation of the approach law;
- *   - drift: a band in which both directions sit at brk_hi_rel (the symmetric part, soot and
- *     varnish, at its bound), held until no band has both above heal_rel: the sticking-valve
+ *   - drift: a band in which both directions reached brk_hi_rel (the symmetric part, soot and
+ *     varnish, at its bound), held until one of them is below heal_rel: the sticking-valve
  *     DTC's input. The learned values stay at the bound.
+ * What the learned values give is worked out when they change, for the band that changed.
  */
 #ifndef EGRFW_PREC_ADAPT_H
 #define EGRFW_PREC_ADAPT_H
@@ -27,11 +28,12 @@
 #define EGRFW_ADAPT_BANDS 4   /* position bands of 25 % */
 #define EGRFW_ADAPT_HIST 8    /* position samples of current kept (a power of two) */
 
+
 typedef struct {
     float rate;            /* 1: weight of one breakaway sample (0.3), (0, 1] */
     float brk_lo_rel;      /* 1: learned breakaway at least this x calibration (0.6), (0, 1] */
     float brk_hi_rel;      /* 1: ... at most this x calibration, the drift bound (1.15), >= 1 */
-    float heal_rel;        /* 1: the drift heals once no band has both directions above this x calibration (1.08), (0, brk_hi_rel] */
+    float heal_rel;        /* 1: a band's drift heals once one direction is below this x calibration (1.08), (0, brk_hi_rel] */
     float spring_max_A;    /* A: bound of the spring correction of a band (1), >= 0 */
     float jump_max_A;      /* A: a window maximum reached by a larger one-sample step is no sample (8), > 0 */
     float sample_min_rel;  /* 1: a sample below this x calibration is no breakaway (0.3), >= 0 */
@@ -51,14 +53,19 @@ typedef struct {
     const egrfw_prec_adapt_cfg_t *cfg;
     egrfw_prec_adapt_learned_t learned;
     float cal_A[2];                    /* A: the calibrated breakaways per direction (breakaway open_A, close_A) */
-    float hist[EGRFW_ADAPT_HIST];      /* A: measured current of the last samples (0 when not finite; not cleared by reset) */
+    /* what the learned values give, worked out when they change (not every sample) */
+    float spring_A[EGRFW_ADAPT_BANDS]; /* A: the spring correction of each band */
+    float rel[2][EGRFW_ADAPT_BANDS];   /* 1: learned / calibrated - 1 per direction and band (0 for a zero calibration) */
+    float top_A[2];                    /* A: the largest learned breakaway per direction */
+    float hist[EGRFW_ADAPT_HIST];      /* A: measured current of the last learning samples (not cleared by reset) */
     float pos_last_pct;                /* %: measured position of the last sample */
-    float still_pct;                   /* %: where the valve stood before the last count change */
-    uint8_t head;                      /* the slot of this sample */
-    uint8_t pending;                   /* 1: this sample is a motion start to learn from (egrfw_prec_adapt_take) */
-    uint8_t opening;                   /* 1: the last count change opened */
+    float still_pct;                   /* %: where the valve stood at the pending motion start */
+    float peak_A;                      /* A: the pending motion start's window maximum, in its direction */
+    uint8_t head;                      /* the slot of the next sample */
+    uint8_t pending;                   /* 1: a motion start to learn from (egrfw_prec_adapt_take) */
+    uint8_t opening;                   /* 1: the pending motion start opened */
     uint8_t still;                     /* still samples before this one (saturates) */
-    uint8_t drift;                     /* 1: drifted to the bound (set there, kept down to heal_rel; follows the learned values) */
+    uint8_t high;                      /* bit per band: drifted (set at brk_hi_rel, kept down to heal_rel) */
 } egrfw_prec_adapt_t;
 
 /* EGRFW_OK or 1 + offsetof(egrfw_prec_adapt_cfg_t, failing field). Starts from the calibration. */
@@ -69,33 +76,45 @@ void egrfw_prec_adapt_forget(egrfw_prec_adapt_t *a);  /* learned values back to 
 /* EGRFW_OK (taken) or 1 + offsetof(egrfw_prec_adapt_learned_t, first value outside its
  * bounds or not finite) (refused, nothing taken). */
 int32_t egrfw_prec_adapt_restore(egrfw_prec_adapt_t *a, const egrfw_prec_adapt_learned_t *l);
-/* One position sample, in two parts (the spring is looked up only at a motion start):
- * step with pos_pct measured, i_A the measured current, learn (0 holds the learning, the
- * still spell starts over); returns 1 when this sample starts a motion to learn from, then
- * take's elastic_A is the calibrated elastic spring at egrfw_prec_adapt_still_pct. take
- * ends the sample, every sample. */
+/* One position sample: pos_pct measured, i_A the measured current, learn (0, or a
+ * non-finite current: nothing kept, the still spell starts over). A motion start after a
+ * still spell whose window
+ * maximum came by no step above jump_max_A becomes pending (a later one replaces it); the
+ * return value is the pending flag. take learns from it (at a time of the caller's choice:
+ * its cost is off the busy samples) with elastic_A the calibrated elastic spring at
+ * egrfw_prec_adapt_still_pct, and clears it. */
 uint8_t egrfw_prec_adapt_step(egrfw_prec_adapt_t *a, float pos_pct, float i_A, uint8_t learn);
 void egrfw_prec_adapt_take(egrfw_prec_adapt_t *a, float elastic_A);
 static inline float egrfw_prec_adapt_still_pct(const egrfw_prec_adapt_t *a)
 {
     return a->still_pct;
 }
-/* A: the spring correction at x_pct (both directions) */
-float egrfw_prec_adapt_spring(const egrfw_prec_adapt_t *a, float x_pct);
-/* A: the learned breakaway of direction dir in the band of x_pct */
-float egrfw_prec_adapt_brk_A(const egrfw_prec_adapt_t *a, uint8_t dir, float x_pct);
-/* A: the largest learned breakaway of direction dir over the bands */
-float egrfw_prec_adapt_max_A(const egrfw_prec_adapt_t *a, uint8_t dir);
-/* A: the calibrated breakaway of direction dir */
-static inline float egrfw_prec_adapt_cal_A(const egrfw_prec_adapt_t *a, uint8_t dir)
+/* the band of x_pct, 0..EGRFW_ADAPT_BANDS - 1 */
+static inline uint8_t egrfw_prec_adapt_band(float x_pct)
 {
-    return a->cal_A[dir & 1u];
+    const float u = x_pct * (0.01f * (float)EGRFW_ADAPT_BANDS);
+    return (u > 0.0f) ? (uint8_t)((u < (float)(EGRFW_ADAPT_BANDS - 1u)) ? u : (float)(EGRFW_ADAPT_BANDS - 1u)) : 0u;
 }
-/* 1: a band has both directions at brk_hi_rel (the symmetric drift at its bound), and since
- * then always one band with both above heal_rel */
+/* 1: the learned breakaway of direction dir in band b over its calibration, - 1 */
+static inline float egrfw_prec_adapt_rel(const egrfw_prec_adapt_t *a, uint8_t dir, uint8_t b)
+{
+    return a->rel[dir & 1u][b];
+}
+/* A: the spring correction of band b (both directions) */
+static inline float egrfw_prec_adapt_spring(const egrfw_prec_adapt_t *a, uint8_t b)
+{
+    return a->spring_A[b];
+}
+/* A: the largest learned breakaway of direction dir over the bands */
+static inline float egrfw_prec_adapt_max_A(const egrfw_prec_adapt_t *a, uint8_t dir)
+{
+    return a->top_A[dir & 1u];
+}
+/* 1: a band has drifted: both directions reached brk_hi_rel (the symmetric drift at its
+ * bound), and both stayed above heal_rel since */
 static inline uint8_t egrfw_prec_adapt_drift(const egrfw_prec_adapt_t *a)
 {
-    return a->drift;
+    return (uint8_t)(a->high != 0u);
 }
 static inline const egrfw_prec_adapt_learned_t *egrfw_prec_adapt_learned(const egrfw_prec_adapt_t *a)
 {

@@ -70,6 +70,8 @@ typedef struct {
     float e;                     /* %: error on x_est of the last step */
     float ref_last;              /* %: set point of the last step */
     float kin_ref;               /* 1: kinematic gain at ref_last (the table's, once per set point) */
+    float adapt_ff_A;            /* A: the adaptation's spring correction at ref_last (per set point and learned change) */
+    float adapt_coulomb_A[2];    /* A: ... its change of the Coulomb compensation per direction, signed as applied */
     float ff_A;                  /* A: spring feed-forward of the last step */
     float i_ref;                 /* A: current reference of the last step */
     float i_meas_A;              /* A: measured current at this step (egrfw_precision_sense) */
