@@ -133,10 +133,11 @@
                                1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f,
                                1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f}},
         .adapt = {
-            .rate = 0.3f,              /* a few motion starts per band and direction follow a change */
+            .rate = 0.2f,              /* per band: a few motion starts follow a change */
+            .level_rate = 0.15f,       /* per direction: ~7 motion starts (a few minutes of driving) */
             .brk_lo_rel = 0.6f,
-            .brk_hi_rel = 1.15f,       /* the drift bound: the default valve stops opening at x1.24 */
-            .heal_rel = 1.08f,
+            .brk_hi_rel = 1.12f,       /* the drift bound: the default valve stops opening at x1.24 */
+            .heal_rel = 1.05f,
             .spring_max_A = 0.5f,      /* within the hold's friction band */
             .jump_max_A = 8.0f,        /* the MOVE's step to the law's current (>= 10 A) is no breakaway */
             .sample_min_rel = 0.3f,

@@ -7,6 +7,7 @@
 
 static const egrfw_range_t adapt_ranges[] = {
     {AD_OFF(rate), EGRFW_LO_OPEN, EGRFW_V_0, EGRFW_V_1},
+    {AD_OFF(level_rate), EGRFW_LO_OPEN, EGRFW_V_0, EGRFW_V_1},
     {AD_OFF(brk_lo_rel), EGRFW_LO_OPEN, EGRFW_V_0, EGRFW_V_1},
     {AD_OFF(brk_hi_rel), 0u, EGRFW_V_1, EGRFW_V_10},
     {AD_OFF(heal_rel), EGRFW_LO_OPEN, EGRFW_V_0, EGRFW_V_10},
@@ -19,9 +20,7 @@ static const egrfw_range_t adapt_ranges[] = {
 };
 
 #define AD_MASK (EGRFW_ADAPT_HIST - 1u)
-#if EGRFW_ADAPT_BANDS != 4
-#error "egrfw_prec_adapt_judge takes the largest of 4 bands"
-#endif
+
 
 int32_t egrfw_prec_adapt_init(egrfw_prec_adapt_t *a, const egrfw_prec_adapt_cfg_t *cfg,
                               const egrfw_prec_brk_cfg_t *cal)
@@ -58,59 +57,51 @@ void egrfw_prec_adapt_reset(egrfw_prec_adapt_t *a)
     a->still = 0u;
 }
 
-/* every learned value, its direction's calibration: k / EGRFW_ADAPT_BANDS */
-#define AD_N (2u * EGRFW_ADAPT_BANDS)
-#define AD_DIR(k) ((uint8_t)((k) / EGRFW_ADAPT_BANDS))
+/* every learned value in order (the bands', then the levels'), its direction */
+#define AD_N (2u * EGRFW_ADAPT_BANDS + 2u)
+#define AD_DIR(k) ((uint8_t)(((k) < 2u * EGRFW_ADAPT_BANDS) ? (k) / EGRFW_ADAPT_BANDS : (k) - 2u * EGRFW_ADAPT_BANDS))
 
-/* every learned value, its direction's calibration: k / EGRFW_ADAPT_BANDS */
-#define AD_N (2u * EGRFW_ADAPT_BANDS)
-#define AD_DIR(k) ((uint8_t)((k) / EGRFW_ADAPT_BANDS))
-
-/* 1: direction d of band b at least rel x its calibration (never for a zero one) */
-static uint8_t egrfw_prec_adapt_at(const egrfw_prec_adapt_t *a, uint8_t d, uint8_t b, float rel)
+/* band b changed: its spring correction, the antisymmetric part of its two directions
+ * against their calibration, bounded */
+static void egrfw_prec_adapt_spring_of(egrfw_prec_adapt_t *a, uint8_t b)
 {
-    const float v = a->learned.brk_A[d][b];
-    return (uint8_t)(v > 0.0f && v >= rel * a->cal_A[d]);
-}
-
-static float egrfw_prec_adapt_rel_of(const egrfw_prec_adapt_t *a, uint8_t d, uint8_t b)
-{
-    return (a->cal_A[d] > 0.0f) ? a->learned.brk_A[d][b] / a->cal_A[d] - 1.0f : 0.0f;
-}
-
-/* band b changed: its spring correction (the antisymmetric part, bounded), its ratios, its
- * drift (set when both directions are at the bound, cleared when one is below heal_rel) */
-static void egrfw_prec_adapt_judge(egrfw_prec_adapt_t *a, uint8_t b)
-{
-    const egrfw_prec_adapt_cfg_t *c = a->cfg;
+    const float m = a->cfg->spring_max_A;
     const float d = 0.5f * ((a->learned.brk_A[EGRFW_DIR_OPEN][b] - a->cal_A[EGRFW_DIR_OPEN]) -
                             (a->learned.brk_A[EGRFW_DIR_CLOSE][b] - a->cal_A[EGRFW_DIR_CLOSE]));
-    const uint8_t bit = (uint8_t)(1u << b);
-    uint8_t k;
-    a->spring_A[b] = egrfw_clampf(d, -c->spring_max_A, c->spring_max_A);
-    for (k = 0u; k < 2u; k++) {
-        const float *v = a->learned.brk_A[k];
-        a->rel[k][b] = egrfw_prec_adapt_rel_of(a, k, b);
-        a->top_A[k] = egrfw_maxf(egrfw_maxf(v[0], v[1]), egrfw_maxf(v[2], v[3]));
+    a->spring_A[b] = egrfw_clampf(d, -m, m);
+}
+
+/* the levels changed: their ratios (0 for a zero calibration), the drift: set when both are
+ * at the bound, cleared when their mean ratio is below heal_rel */
+static void egrfw_prec_adapt_judge(egrfw_prec_adapt_t *a)
+{
+    const egrfw_prec_adapt_cfg_t *c = a->cfg;
+    uint8_t at = 0u;
+    uint8_t d;
+    for (d = 0u; d < 2u; d++) {
+        const float v = a->learned.level_A[d];
+        const float cal = a->cal_A[d];
+        a->rel[d] = (cal > 0.0f) ? v / cal - 1.0f : 0.0f;
+        at = (uint8_t)(at + (uint8_t)(cal > 0.0f && v >= c->brk_hi_rel * cal));
     }
-    if (egrfw_prec_adapt_at(a, EGRFW_DIR_OPEN, b, c->brk_hi_rel) && egrfw_prec_adapt_at(a, EGRFW_DIR_CLOSE, b, c->brk_hi_rel)) {
-        a->high |= bit;
-    } else if (!egrfw_prec_adapt_at(a, EGRFW_DIR_OPEN, b, c->heal_rel) ||
-               !egrfw_prec_adapt_at(a, EGRFW_DIR_CLOSE, b, c->heal_rel)) {
-        a->high &= (uint8_t)~bit;
+    if (at == 2u) {
+        a->drift = 1u;
+    } else if (a->rel[EGRFW_DIR_OPEN] + a->rel[EGRFW_DIR_CLOSE] < 2.0f * (c->heal_rel - 1.0f)) {
+        a->drift = 0u;  /* the symmetric part below heal_rel */
     } else {
         /* between: as it was */
     }
 }
 
-/* all of them afresh (forget, restore) */
+/* all of it afresh (forget, restore) */
 static void egrfw_prec_adapt_judge_all(egrfw_prec_adapt_t *a)
 {
     uint8_t b;
-    a->high = 0u;
     for (b = 0u; b < EGRFW_ADAPT_BANDS; b++) {
-        egrfw_prec_adapt_judge(a, b);
+        egrfw_prec_adapt_spring_of(a, b);
     }
+    a->drift = 0u;
+    egrfw_prec_adapt_judge(a);
 }
 
 void egrfw_prec_adapt_forget(egrfw_prec_adapt_t *a)
@@ -188,13 +179,17 @@ void egrfw_prec_adapt_take(egrfw_prec_adapt_t *a, float elastic_A)
     const egrfw_prec_adapt_cfg_t *c = a->cfg;
     const uint8_t dir = a->opening ? EGRFW_DIR_OPEN : EGRFW_DIR_CLOSE;
     const float cal = a->cal_A[dir];
+    const float lo = c->brk_lo_rel * cal;
+    const float hi = c->brk_hi_rel * cal;
     const uint8_t band = egrfw_prec_adapt_band(a->still_pct);
     float *b = &a->learned.brk_A[dir][band];
+    float *l = &a->learned.level_A[dir];
     const float brk = a->peak_A - (a->opening ? elastic_A : -elastic_A);
     if (a->pending && egrfw_isfinite(elastic_A) && brk >= c->sample_min_rel * cal) {
-        *b = egrfw_clampf(*b + c->rate * (brk - *b), c->brk_lo_rel * cal, c->brk_hi_rel * cal);
-        egrfw_prec_adapt_judge(a, band);
+        *b = egrfw_clampf(*b + c->rate * (brk - *b), lo, hi);
+        *l = egrfw_clampf(*l + c->level_rate * (brk - *l), lo, hi);
+        egrfw_prec_adapt_spring_of(a, band);
+        egrfw_prec_adapt_judge(a);
     }
     a->pending = 0u;
 }
-

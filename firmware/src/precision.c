@@ -173,8 +173,8 @@ static void egrfw_prec_adapt_refresh(egrfw_precision_t *p)
     const float c = p->cfg->approach.coulomb_A;
     const uint8_t b = egrfw_prec_adapt_band(p->ref_last);
     p->adapt_ff_A = egrfw_prec_adapt_spring(&p->adapt, b);
-    p->adapt_coulomb_A[EGRFW_DIR_OPEN] = c * egrfw_prec_adapt_rel(&p->adapt, EGRFW_DIR_OPEN, b);
-    p->adapt_coulomb_A[EGRFW_DIR_CLOSE] = -c * egrfw_prec_adapt_rel(&p->adapt, EGRFW_DIR_CLOSE, b);
+    p->adapt_coulomb_A[EGRFW_DIR_OPEN] = c * egrfw_prec_adapt_rel(&p->adapt, EGRFW_DIR_OPEN);
+    p->adapt_coulomb_A[EGRFW_DIR_CLOSE] = -c * egrfw_prec_adapt_rel(&p->adapt, EGRFW_DIR_CLOSE);
 }
 
 /* The first step after reset: the valve taken as standing, the set point as new. */
@@ -355,6 +355,6 @@ void egrfw_precision_publish(const egrfw_precision_t *p, egrfw_telemetry_t *t)
     t->prec_jk_A_per_pct_s2 = egrfw_prec_inertia_jk(&p->inertia);
     t->prec_lag_s = egrfw_prec_lag_s(&p->lag);
     t->prec_pulses = p->pulses;
-    t->prec_adapt_open_A = egrfw_prec_adapt_max_A(&p->adapt, EGRFW_DIR_OPEN);
-    t->prec_adapt_close_A = egrfw_prec_adapt_max_A(&p->adapt, EGRFW_DIR_CLOSE);
+    t->prec_adapt_open_A = egrfw_prec_adapt_level_A(&p->adapt, EGRFW_DIR_OPEN);
+    t->prec_adapt_close_A = egrfw_prec_adapt_level_A(&p->adapt, EGRFW_DIR_CLOSE);
 }

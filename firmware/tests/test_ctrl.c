@@ -553,6 +553,7 @@ static void test_adaptation_power_cycle(void **state)
     ASSERT_NEAR(nvm.precision.adapt.brk_A[0][1], cfg.precision.breakaway.open_A, 0.0f);
     nvm.precision.adapt.brk_A[0][1] = 1.1f * cfg.precision.breakaway.open_A;
     nvm.precision.adapt.brk_A[1][1] = 0.9f * cfg.precision.breakaway.close_A;
+    nvm.precision.adapt.level_A[EGRFW_DIR_OPEN] = 1.1f * cfg.precision.breakaway.open_A;
     assert_int_equal(egrfw_ctrl_restore(&c, &nvm), EGRFW_OK);
     ASSERT_NEAR(egrfw_ctrl_telemetry(&c)->prec_adapt_open_A, 1.1f * cfg.precision.breakaway.open_A, 0.0f);
     ASSERT_NEAR(egrfw_ctrl_telemetry(&c)->prec_adapt_close_A, cfg.precision.breakaway.close_A, 0.0f);
@@ -576,9 +577,10 @@ static void test_adaptation_power_cycle(void **state)
     bad.precision.adapt.brk_A[0][1] = o;
     assert_int_equal(egrfw_ctrl_restore(&after, &bad), EGRFW_BAD(egrfw_nvm_t, precision.adapt.brk_A));
     ASSERT_NEAR(after.prec.adapt.learned.brk_A[0][1], 1.1f * o, 0.0f);  /* kept */
-    /* at the drift bound in band 0, both directions: the sticking monitor's input */
-    bad.precision.adapt.brk_A[0][0] = cfg.precision.adapt.brk_hi_rel * o;
-    bad.precision.adapt.brk_A[1][0] = cfg.precision.adapt.brk_hi_rel * cfg.precision.breakaway.close_A;
+    /* both levels at the drift bound: the sticking monitor's input */
+    bad.precision.adapt.brk_A[0][0] = o;
+    bad.precision.adapt.level_A[EGRFW_DIR_OPEN] = cfg.precision.adapt.brk_hi_rel * o;
+    bad.precision.adapt.level_A[EGRFW_DIR_CLOSE] = cfg.precision.adapt.brk_hi_rel * cfg.precision.breakaway.close_A;
     assert_int_equal(egrfw_ctrl_restore(&after, &bad), EGRFW_OK);
     egrfw_ctrl_set_setpoint(&after, 50.0f);
     assert_int_equal(after.diag.stick.drift, 0u);

@@ -1,8 +1,8 @@
 #include "test_util.h"
 #include "egrfw/prec_adapt.h"
 
-/* rate, lo, hi, heal, spring_max, jump_max, sample_min, still_n, lag_n, window_n */
-static const egrfw_prec_adapt_cfg_t good = {0.5f, 0.5f, 1.5f, 1.2f, 1.0f, 3.0f, 0.3f, 3u, 1u, 2u};
+/* rate, level_rate, lo, hi, heal, spring_max, jump_max, sample_min, still_n, lag_n, window_n */
+static const egrfw_prec_adapt_cfg_t good = {0.5f, 0.25f, 0.5f, 1.5f, 1.2f, 1.0f, 3.0f, 0.3f, 3u, 1u, 2u};
 /* the calibrated breakaways: opening 10 A, closing 8 A (the rest unused here) */
 static const egrfw_prec_brk_cfg_t cal = {10.0f, 8.0f, 2000.0f, 0.3f, 2.0e-3f, 0.5f, 2.0f};
 
@@ -18,6 +18,7 @@ static void test_adapt_init_bounds(void **state)
 {
     const t_bound_t rows[] = {
         {AD(rate), 0.0f, 1.0f, T_LO_OPEN, 0, 0},
+        {AD(level_rate), 0.0f, 1.0f, T_LO_OPEN, 0, 0},
         {AD(brk_lo_rel), 0.0f, 1.0f, T_LO_OPEN, 0, 0},
         {AD(brk_hi_rel), 1.2f, 10.0f, 0, EGRFW_BAD(egrfw_prec_adapt_cfg_t, heal_rel), 0},  /* >= heal_rel */
         {AD(heal_rel), 0.0f, 1.5f, T_LO_OPEN, 0, 0},  /* <= brk_hi_rel */
@@ -73,11 +74,13 @@ static void test_adapt_learns_an_opening_breakaway(void **state)
     ASSERT_NEAR(a.learned.brk_A[0][0], 10.0f, 0.0f);
     ASSERT_NEAR(a.learned.brk_A[1][1], 8.0f, 0.0f);
     assert_int_equal(egrfw_prec_adapt_band(30.0f), 1u);
-    ASSERT_NEAR(egrfw_prec_adapt_rel(&a, EGRFW_DIR_OPEN, 1u), -0.1f, 1e-6f);
-    ASSERT_NEAR(egrfw_prec_adapt_rel(&a, EGRFW_DIR_OPEN, 0u), 0.0f, 0.0f);
-    ASSERT_NEAR(egrfw_prec_adapt_max_A(&a, EGRFW_DIR_OPEN), 10.0f, 0.0f);
-    ASSERT_NEAR(egrfw_prec_adapt_max_A(&a, EGRFW_DIR_CLOSE), 8.0f, 0.0f);
+    /* the level by level_rate: 10 + 0.25 (8 - 10) */
+    ASSERT_NEAR(egrfw_prec_adapt_level_A(&a, EGRFW_DIR_OPEN), 9.5f, 1e-6f);
+    ASSERT_NEAR(egrfw_prec_adapt_level_A(&a, EGRFW_DIR_CLOSE), 8.0f, 0.0f);
+    ASSERT_NEAR(egrfw_prec_adapt_rel(&a, EGRFW_DIR_OPEN), -0.05f, 1e-6f);
+    ASSERT_NEAR(egrfw_prec_adapt_rel(&a, EGRFW_DIR_CLOSE), 0.0f, 0.0f);
     ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 1u), -0.5f, 1e-6f);  /* (9 - 10) / 2 */
+    ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 0u), 0.0f, 0.0f);
 }
 
 /* closing: the current below the spring counts; band 3 at the top end, band 0 at and below 0 */
@@ -92,6 +95,7 @@ static void test_adapt_learns_a_closing_breakaway_and_bands(void **state)
     ASSERT_NEAR(a.learned.brk_A[1][3], 8.0f + 0.5f * (9.0f - 8.0f), 1e-6f);
     assert_int_equal(spell(&a, -1.0f, down, 4, -1.1f, -9.0f, -2.0f), 1u);  /* 6 A below -2 A */
     ASSERT_NEAR(a.learned.brk_A[1][0], 8.0f + 0.5f * (6.0f - 8.0f), 1e-6f);
+    ASSERT_NEAR(egrfw_prec_adapt_level_A(&a, EGRFW_DIR_CLOSE), 8.25f + 0.25f * (6.0f - 8.25f), 1e-6f);
 }
 
 /* no sample: a spell shorter than still_n, a step larger than jump_max_A, a breakaway below
@@ -120,10 +124,12 @@ static void test_adapt_refuses_what_is_no_breakaway(void **state)
     for (int k = 0; k < 2 * EGRFW_ADAPT_BANDS; k++) {
         ASSERT_NEAR(a.learned.brk_A[k / EGRFW_ADAPT_BANDS][k % EGRFW_ADAPT_BANDS], (k < EGRFW_ADAPT_BANDS) ? 10.0f : 8.0f, 0.0f);
     }
+    ASSERT_NEAR(egrfw_prec_adapt_level_A(&a, EGRFW_DIR_OPEN), 10.0f, 0.0f);
 }
 
-/* the learned values stay within [lo, hi] x calibration; drift: a band with both directions
- * at hi; the spring correction: the antisymmetric part, bounded, between the band centres */
+/* the learned values stay within [lo, hi] x calibration; the spring correction of a band:
+ * the antisymmetric part, bounded; drift: both levels at hi, held while their mean ratio is
+ * at least heal (1.2), cleared below */
 static void test_adapt_bounds_drift_and_spring(void **state)
 {
     egrfw_prec_adapt_t a;
@@ -131,11 +137,12 @@ static void test_adapt_bounds_drift_and_spring(void **state)
     const float down[] = {0.0f, -28.0f, -29.0f, -30.0f};
     const float low[] = {0.0f, 3.0f, 3.5f, 4.0f};
     const float mid[] = {0.0f, 9.0f, 10.0f, 11.0f};
+    int k;
     (void)state;
     start(&a, &good);
     (void)spell(&a, 60.0f, up, 4, 60.1f, 31.0f, 0.0f);  /* band 2 */
     ASSERT_NEAR(a.learned.brk_A[0][2], 15.0f, 0.0f);      /* 10 + 0.5 (30 - 10) = 20, at most 1.5 x 10 */
-    ASSERT_NEAR(egrfw_prec_adapt_max_A(&a, EGRFW_DIR_OPEN), 15.0f, 0.0f);  /* the largest band (not the first) */
+    ASSERT_NEAR(egrfw_prec_adapt_level_A(&a, EGRFW_DIR_OPEN), 15.0f, 0.0f);  /* 10 + 0.25 (30 - 10), at the bound */
     assert_int_equal(egrfw_prec_adapt_drift(&a), 0u);   /* the closing direction not yet */
     /* open +5 A over its calibration, close 0: the spring correction +2.5, bounded at 1 A */
     ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 2u), 1.0f, 1e-6f);
@@ -145,27 +152,34 @@ static void test_adapt_bounds_drift_and_spring(void **state)
     assert_int_equal(egrfw_prec_adapt_band(50.0f), 2u);
     (void)spell(&a, 60.1f, down, 4, 60.0f, -31.0f, 0.0f);
     ASSERT_NEAR(a.learned.brk_A[1][2], 12.0f, 0.0f);     /* 1.5 x 8 */
+    ASSERT_NEAR(egrfw_prec_adapt_level_A(&a, EGRFW_DIR_CLOSE), 12.0f, 0.0f);
     assert_int_equal(egrfw_prec_adapt_drift(&a), 1u);
     ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 2u), 0.5f * (5.0f - 4.0f), 1e-6f);
     ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 3u), 0.0f, 1e-6f);
-    (void)spell(&a, 60.0f, mid, 4, 60.1f, 12.0f, 0.0f);
-    ASSERT_NEAR(a.learned.brk_A[0][2], 13.0f, 1e-6f);  /* below the bound, above 1.2 x 10 */
-    assert_int_equal(egrfw_prec_adapt_drift(&a), 1u);   /* held */
-    (void)spell(&a, 60.1f, low, 4, 60.2f, 5.0f, 0.0f);
-    ASSERT_NEAR(a.learned.brk_A[0][2], 13.0f + 0.5f * (4.0f - 13.0f), 1e-6f);
-    assert_int_equal(egrfw_prec_adapt_drift(&a), 0u);   /* healed */
-    ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 2u), -1.0f, 1e-6f);  /* (-1.5 - 4) / 2, bounded */
-    for (int k = 0; k < 6; k++) {
-        (void)spell(&a, 60.2f, low, 4, 60.1f, 5.0f, 0.0f);
+    (void)spell(&a, 60.0f, mid, 4, 60.1f, 12.0f, 0.0f);  /* open level 15 + 0.25 (11 - 15) = 14 */
+    ASSERT_NEAR(egrfw_prec_adapt_level_A(&a, EGRFW_DIR_OPEN), 14.0f, 1e-6f);
+    assert_int_equal(egrfw_prec_adapt_drift(&a), 1u);   /* held: mean ratio (1.4 + 1.5) / 2 */
+    for (k = 0; k < 3; k++) {
         (void)spell(&a, 60.1f, low, 4, 60.2f, 5.0f, 0.0f);
+        (void)spell(&a, 60.2f, low, 4, 60.1f, 5.0f, 0.0f);  /* closing: below the spring's 0, no sample */
+    }
+    /* open level 14 -> 11.5 -> 9.625 -> 8.22: mean ratio (0.82 + 1.5) / 2 < 1.2 */
+    assert_int_equal(egrfw_prec_adapt_drift(&a), 0u);   /* healed */
+    ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 2u), -1.0f, 1e-6f);  /* bounded */
+    for (k = 0; k < 6; k++) {
+        (void)spell(&a, 60.1f, low, 4, 60.2f, 5.0f, 0.0f);
+        (void)spell(&a, 60.2f, low, 4, 60.1f, 5.0f, 0.0f);
     }
     ASSERT_NEAR(a.learned.brk_A[0][2], 5.0f, 0.0f);       /* at least 0.5 x 10 */
+    ASSERT_NEAR(egrfw_prec_adapt_level_A(&a, EGRFW_DIR_OPEN), 5.0f, 1e-3f);
     /* reset keeps the learned values, forget goes back to the calibration */
     egrfw_prec_adapt_reset(&a);
     ASSERT_NEAR(a.learned.brk_A[0][2], 5.0f, 0.0f);
     egrfw_prec_adapt_forget(&a);
     ASSERT_NEAR(a.learned.brk_A[0][2], 10.0f, 0.0f);
     ASSERT_NEAR(a.learned.brk_A[1][2], 8.0f, 0.0f);
+    ASSERT_NEAR(egrfw_prec_adapt_level_A(&a, EGRFW_DIR_CLOSE), 8.0f, 0.0f);
+    ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 2u), 0.0f, 0.0f);
 }
 
 /* a zero calibration: no drift, no spring correction */
@@ -179,7 +193,7 @@ static void test_adapt_zero_calibration(void **state)
     assert_int_equal(egrfw_prec_adapt_init(&a, &good, &zero), EGRFW_OK);
     assert_int_equal(egrfw_prec_adapt_drift(&a), 0u);
     ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 2u), 0.0f, 0.0f);
-    ASSERT_NEAR(egrfw_prec_adapt_rel(&a, EGRFW_DIR_CLOSE, 2u), 0.0f, 0.0f);
+    ASSERT_NEAR(egrfw_prec_adapt_rel(&a, EGRFW_DIR_CLOSE), 0.0f, 0.0f);
     /* restored at 0 (the only value within [lo, hi] x 0): still no drift */
     {
         egrfw_prec_adapt_learned_t l;
@@ -192,7 +206,7 @@ static void test_adapt_zero_calibration(void **state)
         for (int k = 0; k < EGRFW_ADAPT_BANDS; k++) {
             l.brk_A[0][k] = 1.0f;
         }
-        l.brk_A[0][1] = 1.5f;  /* at its bound */
+        l.level_A[EGRFW_DIR_OPEN] = 1.5f;  /* at its bound */
         assert_int_equal(egrfw_prec_adapt_restore(&a, &l), EGRFW_OK);
         assert_int_equal(egrfw_prec_adapt_drift(&a), 0u);
     }
@@ -202,14 +216,15 @@ static void test_adapt_zero_calibration(void **state)
 static void test_adapt_restore(void **state)
 {
     egrfw_prec_adapt_t a;
-    egrfw_prec_adapt_learned_t l = {{{5.0f, 15.0f, 10.0f, 12.0f}, {4.0f, 12.0f, 8.0f, 9.0f}}};
+    egrfw_prec_adapt_learned_t l = {{{5.0f, 15.0f, 10.0f, 12.0f}, {4.0f, 12.0f, 8.0f, 9.0f}}, {15.0f, 12.0f}};
     (void)state;
     assert_int_equal(egrfw_prec_adapt_init(&a, &good, &cal), EGRFW_OK);
     assert_int_equal(egrfw_prec_adapt_restore(&a, &l), EGRFW_OK);
     ASSERT_NEAR(a.learned.brk_A[0][1], 15.0f, 0.0f);
     ASSERT_NEAR(a.learned.brk_A[1][0], 4.0f, 0.0f);
-    assert_int_equal(egrfw_prec_adapt_drift(&a), 1u);  /* band 1: 15 = 1.5 x 10 and 12 = 1.5 x 8, at the bound */
-    l.brk_A[1][1] = 11.0f;                             /* between heal and the bound: a fresh judgement */
+    ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 1u), 0.5f, 0.0f);  /* ((15 - 10) - (12 - 8)) / 2 */
+    assert_int_equal(egrfw_prec_adapt_drift(&a), 1u);  /* levels 15 = 1.5 x 10 and 12 = 1.5 x 8, at the bound */
+    l.level_A[EGRFW_DIR_CLOSE] = 11.0f;                /* between heal and the bound: a fresh judgement */
     assert_int_equal(egrfw_prec_adapt_restore(&a, &l), EGRFW_OK);
     assert_int_equal(egrfw_prec_adapt_drift(&a), 0u);
     l.brk_A[0][2] = nextafterf(15.0f, 20.0f);
@@ -224,6 +239,10 @@ static void test_adapt_restore(void **state)
     assert_int_equal(egrfw_prec_adapt_restore(&a, &l),
                      (int32_t)(1u + offsetof(egrfw_prec_adapt_learned_t, brk_A) + 7u * sizeof(float)));
     l.brk_A[1][3] = 8.0f;
+    l.level_A[EGRFW_DIR_CLOSE] = nextafterf(12.0f, 20.0f);
+    assert_int_equal(egrfw_prec_adapt_restore(&a, &l),
+                     (int32_t)(1u + offsetof(egrfw_prec_adapt_learned_t, level_A) + sizeof(float)));
+    l.level_A[EGRFW_DIR_CLOSE] = 8.0f;
     l.brk_A[0][0] = nextafterf(5.0f, 0.0f);
     assert_int_equal(egrfw_prec_adapt_restore(&a, &l), EGRFW_BAD(egrfw_prec_adapt_learned_t, brk_A));
 }

@@ -6,17 +6,18 @@
  * change (the counts show motion late) is a breakaway of that direction at that position,
  * unless it was reached by a step of more than jump_max_A (a controller's step: the valve
  * went at some unknown current below it). Each such sample moves the learned breakaway of
- * its direction and position band by `rate` towards it, within [brk_lo_rel, brk_hi_rel] x
- * the end-of-line calibration of that direction. What it gives the controller:
+ * its direction and position band by `rate`, and its direction's level (every band's
+ * samples: a few dozen over a drive) by `level_rate`, towards it, within [brk_lo_rel,
+ * brk_hi_rel] x the end-of-line calibration of that direction. What it gives the controller:
  *   - the spring correction of a band, the antisymmetric part of the two directions'
  *     breakaways against their calibration ((d_open - d_close) / 2, within +-spring_max_A):
  *     added to both spring feed-forward tables;
- *   - the breakaway of a direction in the valve's band over its calibration: scales the
- *     Coulomb compensation of the approach law;
- *   - drift: a band in which both directions reached brk_hi_rel (the symmetric part, soot and
- *     varnish, at its bound), held until one of them is below heal_rel: the sticking-valve
- *     DTC's input. The learned values stay at the bound.
- * What the learned values give is worked out when they change, for the band that changed.
+ *   - the level of a direction over its calibration: scales the Coulomb compensation of the
+ *     approach law;
+ *   - drift: both levels at brk_hi_rel (the symmetric part, soot and varnish, at its bound),
+ *     held until their mean is below heal_rel: the sticking-valve DTC's input. The learned
+ *     values stay at the bound.
+ * What the learned values give is worked out when they change.
  */
 #ifndef EGRFW_PREC_ADAPT_H
 #define EGRFW_PREC_ADAPT_H
@@ -30,10 +31,11 @@
 
 
 typedef struct {
-    float rate;            /* 1: weight of one breakaway sample (0.3), (0, 1] */
+    float rate;            /* 1: weight of one breakaway sample in its band (0.2), (0, 1] */
+    float level_rate;      /* 1: ... in its direction's level (0.15), (0, 1] */
     float brk_lo_rel;      /* 1: learned breakaway at least this x calibration (0.6), (0, 1] */
-    float brk_hi_rel;      /* 1: ... at most this x calibration, the drift bound (1.15), >= 1 */
-    float heal_rel;        /* 1: a band's drift heals once one direction is below this x calibration (1.08), (0, brk_hi_rel] */
+    float brk_hi_rel;      /* 1: ... at most this x calibration, the drift bound (1.12), >= 1 */
+    float heal_rel;        /* 1: the drift heals once the two levels' mean is below this x calibration (1.05), (0, brk_hi_rel] */
     float spring_max_A;    /* A: bound of the spring correction of a band (1), >= 0 */
     float jump_max_A;      /* A: a window maximum reached by a larger one-sample step is no sample (8), > 0 */
     float sample_min_rel;  /* 1: a sample below this x calibration is no breakaway (0.3), >= 0 */
@@ -43,10 +45,11 @@ typedef struct {
 } egrfw_prec_adapt_cfg_t;
 
 /* Learned (kept across resets, saved in NVM). */
+/* Learned (kept across resets, saved in NVM); each value in [brk_lo_rel, brk_hi_rel] x the
+ * calibration of its direction (breakaway open_A, close_A). */
 typedef struct {
-    /* A: breakaway above the elastic spring per direction (EGRFW_DIR_*) and band, in
-     * [brk_lo_rel, brk_hi_rel] x the calibration of the direction (breakaway open_A, close_A) */
-    float brk_A[2][EGRFW_ADAPT_BANDS];
+    float brk_A[2][EGRFW_ADAPT_BANDS];  /* A: breakaway above the elastic spring per direction (EGRFW_DIR_*) and band */
+    float level_A[2];                   /* A: ... per direction, every band's samples (the breakaway level) */
 } egrfw_prec_adapt_learned_t;
 
 typedef struct {
@@ -55,8 +58,7 @@ typedef struct {
     float cal_A[2];                    /* A: the calibrated breakaways per direction (breakaway open_A, close_A) */
     /* what the learned values give, worked out when they change (not every sample) */
     float spring_A[EGRFW_ADAPT_BANDS]; /* A: the spring correction of each band */
-    float rel[2][EGRFW_ADAPT_BANDS];   /* 1: learned / calibrated - 1 per direction and band (0 for a zero calibration) */
-    float top_A[2];                    /* A: the largest learned breakaway per direction */
+    float rel[2];                      /* 1: level / calibration - 1 per direction (0 for a zero calibration) */
     float hist[EGRFW_ADAPT_HIST];      /* A: measured current of the last learning samples (not cleared by reset) */
     float pos_last_pct;                /* %: measured position of the last sample */
     float still_pct;                   /* %: where the valve stood at the pending motion start */
@@ -65,7 +67,7 @@ typedef struct {
     uint8_t pending;                   /* 1: a motion start to learn from (egrfw_prec_adapt_take) */
     uint8_t opening;                   /* 1: the pending motion start opened */
     uint8_t still;                     /* still samples before this one (saturates) */
-    uint8_t high;                      /* bit per band: drifted (set at brk_hi_rel, kept down to heal_rel) */
+    uint8_t drift;                     /* 1: drifted (set at brk_hi_rel, kept down to heal_rel) */
 } egrfw_prec_adapt_t;
 
 /* EGRFW_OK or 1 + offsetof(egrfw_prec_adapt_cfg_t, failing field). Starts from the calibration. */
@@ -95,26 +97,26 @@ static inline uint8_t egrfw_prec_adapt_band(float x_pct)
     const float u = x_pct * (0.01f * (float)EGRFW_ADAPT_BANDS);
     return (u > 0.0f) ? (uint8_t)((u < (float)(EGRFW_ADAPT_BANDS - 1u)) ? u : (float)(EGRFW_ADAPT_BANDS - 1u)) : 0u;
 }
-/* 1: the learned breakaway of direction dir in band b over its calibration, - 1 */
-static inline float egrfw_prec_adapt_rel(const egrfw_prec_adapt_t *a, uint8_t dir, uint8_t b)
+/* 1: the breakaway level of direction dir over its calibration, - 1 */
+static inline float egrfw_prec_adapt_rel(const egrfw_prec_adapt_t *a, uint8_t dir)
 {
-    return a->rel[dir & 1u][b];
+    return a->rel[dir & 1u];
 }
 /* A: the spring correction of band b (both directions) */
 static inline float egrfw_prec_adapt_spring(const egrfw_prec_adapt_t *a, uint8_t b)
 {
     return a->spring_A[b];
 }
-/* A: the largest learned breakaway of direction dir over the bands */
-static inline float egrfw_prec_adapt_max_A(const egrfw_prec_adapt_t *a, uint8_t dir)
+/* A: the breakaway level of direction dir */
+static inline float egrfw_prec_adapt_level_A(const egrfw_prec_adapt_t *a, uint8_t dir)
 {
-    return a->top_A[dir & 1u];
+    return a->learned.level_A[dir & 1u];
 }
-/* 1: a band has drifted: both directions reached brk_hi_rel (the symmetric drift at its
- * bound), and both stayed above heal_rel since */
+/* 1: drifted: both directions' levels reached brk_hi_rel (the symmetric drift at its
+ * bound), and their mean stayed at heal_rel or above since */
 static inline uint8_t egrfw_prec_adapt_drift(const egrfw_prec_adapt_t *a)
 {
-    return (uint8_t)(a->high != 0u);
+    return a->drift;
 }
 static inline const egrfw_prec_adapt_learned_t *egrfw_prec_adapt_learned(const egrfw_prec_adapt_t *a)
 {

@@ -32,8 +32,8 @@ typedef struct {
     float prec_jk_A_per_pct_s2;   /* A per %/s^2: precision's learned inertia at kin = 1 */
     float prec_lag_s;             /* s: precision's learned sensor lag (compensated delay) */
     uint32_t prec_pulses;         /* -: precision's pulses since its reset */
-    float prec_adapt_open_A;      /* A: precision's adapted breakaway above the elastic spring, opening (largest band) */
-    float prec_adapt_close_A;     /* A: precision's adapted breakaway above the elastic spring, closing (largest band) */
+    float prec_adapt_open_A;      /* A: precision's adapted breakaway level above the elastic spring, opening */
+    float prec_adapt_close_A;     /* A: precision's adapted breakaway level above the elastic spring, closing */
     float etb_bias_pct;           /* %: etb_pid's bias-table duty (percent of duty) at its set point */
     float etb_iterm_pct;          /* %: etb_pid's integrator (percent of duty) */
     float etb_tune_kp;            /* %/%: etb_pid's autotuned kp (0 until a relay cycle has ended) */
