@@ -21,7 +21,6 @@ static const egrfw_range_t adapt_ranges[] = {
 
 #define AD_MASK (EGRFW_ADAPT_HIST - 1u)
 
-
 int32_t egrfw_prec_adapt_init(egrfw_prec_adapt_t *a, const egrfw_prec_adapt_cfg_t *cfg,
                               const egrfw_prec_brk_cfg_t *cal)
 {
