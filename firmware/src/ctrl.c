@@ -142,6 +142,7 @@ int32_t egrfw_ctrl_init(egrfw_ctrl_t *c, const egrfw_ctrl_cfg_t *cfg)
     }
     c->cfg = cfg;
     c->pct_per_count = egrfw_adc_pct_per_count(cfg->adc_at_0pct, cfg->adc_at_100pct);
+    c->pulse_L_per_ts = cfg->precision.hw.L_H / cfg->precision.hw.fast_ts_s;
     egrfw_ctrl_reset(c);
     return EGRFW_OK;
 }
@@ -189,6 +190,7 @@ static void egrfw_ctrl_reset_loops(egrfw_ctrl_t *c)
     c->duty = 0.0f;
     c->stop = EGRFW_STOP_NONE;
     egrfw_ctrl_publish_task(c, 1u);
+    c->loops_fresh = 1u;
 }
 
 void egrfw_ctrl_reset(egrfw_ctrl_t *c)
@@ -209,6 +211,7 @@ void egrfw_ctrl_reset(egrfw_ctrl_t *c)
     c->enabled = 0u;
     c->suspended = 0u;
     c->sp_invalid = 0u;
+    c->guard_bad = 0u;
     c->tlm.ki_eff = egrfw_proposed_ki_eff(&c->prop);
     c->tlm.in_band = 0u;
     c->tlm.setpoint_fw_pct = c->setpoint_pct;
@@ -283,10 +286,17 @@ static float egrfw_ctrl_nan(void)
     return n.f;
 }
 
-/* A measured sample for the monitors: within [lo, hi]; NaN if not finite. */
+/* A measured sample for the monitors, of a tick with an implausible input: within [lo, hi];
+ * NaN if not finite. */
 static float egrfw_ctrl_sample(float x, float lo, float hi)
 {
     return egrfw_isfinite(x) ? egrfw_clampf(x, lo, hi) : egrfw_ctrl_nan();
+}
+
+/* lo <= x <= hi; NaN and, as the bounds are finite, +-inf fail */
+static uint8_t egrfw_ctrl_within(float x, float lo, float hi)
+{
+    return (uint8_t)(x >= lo && x <= hi);
 }
 
 /* The inputs against their plausible ranges, into the flags. Returns the failing flags (0: usable). */
@@ -294,10 +304,10 @@ static uint32_t egrfw_ctrl_check_inputs(egrfw_ctrl_t *c, const egrfw_inputs_t *i
 {
     const egrfw_ctrl_cfg_t *k = c->cfg;
     uint32_t now = 0u;
-    if (!egrfw_in_range(in->current_A, -k->i_range_A, k->i_range_A)) {
+    if (!egrfw_ctrl_within(in->current_A, -k->i_range_A, k->i_range_A)) {
         now |= (uint32_t)EGRFW_FLAG_CURRENT_INVALID;
     }
-    if (!egrfw_in_range(in->vbat_V, 0.0f, k->vbat_range_V)) {
+    if (!egrfw_ctrl_within(in->vbat_V, 0.0f, k->vbat_range_V)) {
         now |= (uint32_t)EGRFW_FLAG_VBAT_INVALID;
     }
     if (c->mode == EGRFW_MODE_CONVENTIONAL && (!in->speed_valid || !egrfw_isfinite(in->speed_radps))) {
@@ -307,58 +317,77 @@ static uint32_t egrfw_ctrl_check_inputs(egrfw_ctrl_t *c, const egrfw_inputs_t *i
     return now;
 }
 
-/* 1 if a state the output depends on is not finite (a NaN that got past the checks). */
+/* 1 if a state the output depends on is not finite (a NaN that got past the checks; the
+ * last duty is finite: the guard passed it, or it is 0) */
 static uint8_t egrfw_ctrl_state_bad(const egrfw_ctrl_t *c)
 {
-    return (uint8_t)(!egrfw_isfinite(c->duty) || !egrfw_isfinite(c->i_ref_pos_A) ||
-                     !egrfw_isfinite(egrfw_current_loop_integ(&c->cl)));
+    return (uint8_t)(!egrfw_isfinite(c->i_ref_pos_A) || !egrfw_isfinite(egrfw_current_loop_integ(&c->cl)));
 }
 
-/* The supervisor's position part: in the frame's diag_phase tick, split over two ticks
- * (sensors; performance monitors) when the frame has room for both before the next
- * position task, else whole in that tick. */
-static void egrfw_ctrl_diag_stage(const egrfw_ctrl_t *c, egrfw_diag_obs_t *o)
+/* The supervisor's frame parts (egrfw_diag_obs_t.parts), one a tick in this order from the
+ * frame's diag_phase tick on, wrapping round the frame past the position task's tick (the
+ * sensors, end stops and performance on the frame's position read, then the supply, the
+ * thermal models and the electrical step: ticks 5, 6, 7, 8, 9 and 1 of the default frame),
+ * so that no tick carries two of them or one and the position task; all in the diag_phase
+ * tick when the frame is too short for that. One more part: one more row. */
+static const uint8_t egrfw_ctrl_diag_parts[] = {
+    EGRFW_DIAG_PART_SENSORS, EGRFW_DIAG_PART_STOPS,   EGRFW_DIAG_PART_PERF,
+    EGRFW_DIAG_PART_SUPPLY,  EGRFW_DIAG_PART_THERMAL, EGRFW_DIAG_PART_ELEC,
+};
+#define EGRFW_CTRL_DIAG_NPARTS ((uint8_t)EGRFW_NROWS(egrfw_ctrl_diag_parts))
+
+/* The supervisor's parts of this tick. */
+static uint8_t egrfw_ctrl_diag_parts_now(const egrfw_ctrl_t *c)
 {
     const uint8_t p = c->cfg->diag_phase;
+    const uint8_t div = c->cfg->pos_divider;
     const uint8_t n = c->div_count;
-    if ((uint32_t)p + 2u <= c->cfg->pos_divider) {
-        o->pos_stage = (n >= p && n < p + 2u) ? (uint8_t)(n - p + 1u) : 0u;
-        o->pos_fresh = (uint8_t)(o->pos_stage == 1u);
-    } else {
-        o->pos_stage = 0u;
-        o->pos_fresh = (uint8_t)(n == p);
+    uint8_t i;
+    if (div <= EGRFW_CTRL_DIAG_NPARTS) {
+        return (n == p) ? (uint8_t)EGRFW_DIAG_PARTS : 0u;
     }
+    if (n == 0u) {
+        return 0u;  /* the position task's */
+    }
+    i = (uint8_t)((n >= p) ? (uint32_t)n - p : (uint32_t)n + div - 1u - p);  /* the ticks from diag_phase on, tick 0 left out */
+    return (i < EGRFW_CTRL_DIAG_NPARTS) ? egrfw_ctrl_diag_parts[i] : 0u;
 }
 
-/* The supervisor's observation of this tick; its position part runs on the frame's diag_phase tick. */
+/* The supervisor's observation of this tick; its frame parts as scheduled. */
 static void egrfw_ctrl_diagnose(egrfw_ctrl_t *c, const egrfw_inputs_t *in, uint32_t bad)
 {
     const egrfw_ctrl_cfg_t *k = c->cfg;
     egrfw_diag_obs_t o;
-    egrfw_ctrl_diag_stage(c, &o);
-    /* the guard acted on an implausible sample; the monitors see it at the edge of the
-     * plausible range (an over-current, an over-voltage), a non-finite one as no sample */
-    o.i_meas_A = egrfw_ctrl_sample(in->current_A, -k->i_range_A, k->i_range_A);
-    o.vbat_V = egrfw_ctrl_sample(in->vbat_V, 0.0f, k->vbat_range_V);
+    o.parts = egrfw_ctrl_diag_parts_now(c);
+    if (bad == 0u) {
+        o.i_meas_A = in->current_A;
+        o.vbat_V = in->vbat_V;
+    } else {
+        /* the guard acted on an implausible sample; the monitors see it at the edge of the
+         * plausible range (an over-current, an over-voltage), a non-finite one as no sample */
+        o.i_meas_A = egrfw_ctrl_sample(in->current_A, -k->i_range_A, k->i_range_A);
+        o.vbat_V = egrfw_ctrl_sample(in->vbat_V, 0.0f, k->vbat_range_V);
+    }
     o.v_applied_V = c->enabled ? c->duty * o.vbat_V : 0.0f;
     o.i_ref_A = egrfw_current_loop_ref(&c->cl);
     o.setpoint_pct = c->setpoint_pct;
     o.pos_pct = c->pos_pct;
     /* the elastic spring: midway between the opening and closing curves (friction both ways);
      * the sticking monitor's, in its part of the frame */
-    o.spring_A = (o.pos_stage == 0u ? o.pos_fresh : o.pos_stage == 2u)
+    o.spring_A = ((o.parts & EGRFW_DIAG_PART_PERF) != 0u)
                      ? 0.5f * (egrfw_table_eval(&k->precision.ff_open, c->pos_pct) +
                                egrfw_table_eval(&k->precision.ff_close, c->pos_pct))
                      : 0.0f;
     o.pos_adc = c->pos_adc;
     o.bridge_on = c->enabled;
     o.active = (uint8_t)(c->mode >= EGRFW_MODE_CONVENTIONAL);
-    /* the bench speed sensor missing (conventional mode) is no internal fault: the bridge is off */
-    o.nonfinite = (uint8_t)((bad & ~(uint32_t)EGRFW_FLAG_SPEED_INVALID) != 0u || egrfw_ctrl_state_bad(c));
+    /* the bench speed sensor missing (conventional mode) is no internal fault: the bridge is
+     * off; a non-finite state: the output guard found one in the last tick */
+    o.nonfinite = (uint8_t)((bad & ~(uint32_t)EGRFW_FLAG_SPEED_INVALID) != 0u || c->guard_bad);
     o.setpoint_invalid = c->sp_invalid;
     egrfw_diag_step(&c->diag, &o);
-    if (o.pos_stage == 0u ? o.pos_fresh : o.pos_stage == 2u) {
-        c->tlm.dtc_confirmed = c->diag.confirmed;  /* as of the frame's end */
+    if ((o.parts & EGRFW_DIAG_PART_PERF) != 0u) {
+        c->tlm.dtc_confirmed = c->diag.confirmed;  /* as of the frame's position parts */
     }
     if ((c->diag.latched & EGRFW_DIAG_POS_BITS) != 0u) {
         c->flags |= (uint32_t)EGRFW_FLAG_POS_SENSOR_FAULT;
@@ -451,7 +480,7 @@ static float egrfw_ctrl_pulse_limit(const egrfw_ctrl_t *c, float duty, float i_m
 {
     const egrfw_prec_hw_cfg_t *hw = &c->cfg->precision.hw;
     const float lim = 1.1f * c->i_lim_A;
-    const float k = hw->L_H / hw->fast_ts_s;
+    const float k = c->pulse_L_per_ts;
     const float d_hi = (hw->R_ohm * i_meas + k * (lim - i_meas)) / vb;
     const float d_lo = (hw->R_ohm * i_meas + k * (-lim - i_meas)) / vb;
     return egrfw_clampf(duty, egrfw_maxf(d_lo, -1.0f), egrfw_minf(d_hi, 1.0f));
@@ -490,7 +519,9 @@ static float egrfw_ctrl_current_task(egrfw_ctrl_t *c, const egrfw_inputs_t *in)
  * (what the controllers learned stays). */
 static void egrfw_ctrl_off(egrfw_ctrl_t *c, egrfw_outputs_t *out, uint8_t safe)
 {
-    egrfw_ctrl_reset_loops(c);
+    if (!c->loops_fresh) {  /* perf: the OFF mode's tick; a second reset changes nothing */
+        egrfw_ctrl_reset_loops(c);
+    }
     if (safe) {
         c->flags |= (uint32_t)EGRFW_FLAG_SAFE_STATE;
     }
@@ -530,6 +561,7 @@ static void egrfw_ctrl_resume(egrfw_ctrl_t *c)
 static void egrfw_ctrl_run(egrfw_ctrl_t *c, const egrfw_inputs_t *in, egrfw_outputs_t *out, uint8_t read_pos)
 {
     float duty;
+    c->loops_fresh = 0u;
     if (c->suspended) {
         egrfw_ctrl_resume(c);
     }
@@ -539,6 +571,7 @@ static void egrfw_ctrl_run(egrfw_ctrl_t *c, const egrfw_inputs_t *in, egrfw_outp
     duty = egrfw_ctrl_current_task(c, in);
     if (!(duty >= -1.0f && duty <= 1.0f) || egrfw_ctrl_state_bad(c)) {
         c->flags |= (uint32_t)EGRFW_FLAG_STATE_INVALID;
+        c->guard_bad = 1u;  /* the internal monitor's, in the next tick */
         egrfw_ctrl_off(c, out, 1u);
         return;
     }
@@ -572,6 +605,7 @@ void egrfw_ctrl_step(egrfw_ctrl_t *c, const egrfw_inputs_t *in, egrfw_outputs_t 
     }
     bad = egrfw_ctrl_check_inputs(c, in);
     egrfw_ctrl_diagnose(c, in, bad);
+    c->guard_bad = 0u;
     react = c->diag.out.reaction;
     c->i_lim_A = c->diag.out.i_lim_A;
     c->flags &= ~(uint32_t)(EGRFW_FLAG_SAFE_STATE | EGRFW_FLAG_SUSPENDED);

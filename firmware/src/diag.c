@@ -31,7 +31,7 @@ static int32_t egrfw_diag_init_monitors(egrfw_diag_t *d, const egrfw_diag_cfg_t 
 {
     int32_t r = SUB(egrfw_posmon_init(&d->pos, &c->pos), pos);
     if (r == EGRFW_OK) {
-        r = SUB(egrfw_elecmon_init(&d->elec, &c->elec, ts_s), elec);
+        r = SUB(egrfw_elecmon_init(&d->elec, &c->elec, ts_s, (d->frame_n > 0u) ? d->frame_n : 1u), elec);
     }
     if (r == EGRFW_OK) {
         r = SUB(egrfw_supplymon_init(&d->supply, &c->supply), supply);
@@ -75,8 +75,14 @@ static int32_t egrfw_diag_init_rest(egrfw_diag_t *d, const egrfw_diag_cfg_t *c)
 int32_t egrfw_diag_init(egrfw_diag_t *d, const egrfw_diag_cfg_t *cfg, float i_max_A, float ts_s, float pos_ts_s)
 {
     /* the arguments are checked by the blocks that use them (ts: elec, pos_ts: the thermal
-     * models); i_max against the derating floors, each named for its floor */
-    int32_t r = egrfw_diag_init_monitors(d, cfg, ts_s, pos_ts_s);
+     * models and the frame's ticks); i_max against the derating floors, each named for its floor */
+    const float n = (ts_s > 0.0f) ? pos_ts_s / ts_s + 0.5f : 0.0f;
+    int32_t r;
+    d->frame_n = (uint8_t)((n >= 1.0f && n < 256.0f) ? n : 0.0f);  /* NaN: 0 */
+    r = egrfw_diag_init_monitors(d, cfg, ts_s, pos_ts_s);
+    if (r == EGRFW_OK && d->frame_n == 0u) {
+        r = EGRFW_BAD(egrfw_diag_cfg_t, winding.tau_s);  /* pos_ts, as the thermal models name it */
+    }
     if (r == EGRFW_OK) {
         r = egrfw_diag_init_rest(d, cfg);
     }
@@ -155,68 +161,113 @@ typedef char egrfw_diag_result_bits[(EGRFW_TEST_NONE == 0 && EGRFW_TEST_PASS == 
 #define EGRFW_DIAG_FAILS(r, id) ((uint32_t)((r) >> 1) << EGRFW_DTC_##id)
 #define EGRFW_DIAG_PASSES(r, id) ((uint32_t)((r) & 1u) << EGRFW_DTC_##id)
 
-/* the DTCs of the monitors that run every tick */
-#define EGRFW_DIAG_FAST                                                                             \
-    (EGRFW_DIAG_BIT(EGRFW_DTC_MOTOR_OPEN) | EGRFW_DIAG_BIT(EGRFW_DTC_MOTOR_SHORT) |                  \
-     EGRFW_DIAG_BIT(EGRFW_DTC_OVERCURRENT) | EGRFW_DIAG_BIT(EGRFW_DTC_CUR_SENSOR) |                  \
-     EGRFW_DIAG_BIT(EGRFW_DTC_INTERNAL) | EGRFW_DIAG_BIT(EGRFW_DTC_SETPOINT))
-
-/* the qualified results of the monitors that run every tick */
-static void egrfw_diag_results_fast(egrfw_diag_t *d)
+/* the qualified results of one group of monitors into the fail and pass masks (mask: the
+ * group's DTCs) */
+static void egrfw_diag_put(egrfw_diag_t *d, uint32_t mask, uint32_t fails, uint32_t passes)
 {
-    const uint8_t open = egrfw_elecmon_open(&d->elec), shrt = d->elec.shrt.result, oc = d->elec.oc.result;
-    const uint8_t sensor = d->elec.sensor.result, internal = d->internal.result, sp = d->setpoint.result;
-    d->fail_now = (d->fail_now & ~(uint32_t)EGRFW_DIAG_FAST) | EGRFW_DIAG_FAILS(open, MOTOR_OPEN) |
-                  EGRFW_DIAG_FAILS(shrt, MOTOR_SHORT) | EGRFW_DIAG_FAILS(oc, OVERCURRENT) |
-                  EGRFW_DIAG_FAILS(sensor, CUR_SENSOR) | EGRFW_DIAG_FAILS(internal, INTERNAL) |
-                  EGRFW_DIAG_FAILS(sp, SETPOINT);
-    d->pass_now = (d->pass_now & ~(uint32_t)EGRFW_DIAG_FAST) | EGRFW_DIAG_PASSES(open, MOTOR_OPEN) |
-                  EGRFW_DIAG_PASSES(shrt, MOTOR_SHORT) | EGRFW_DIAG_PASSES(oc, OVERCURRENT) |
-                  EGRFW_DIAG_PASSES(sensor, CUR_SENSOR) | EGRFW_DIAG_PASSES(internal, INTERNAL) |
-                  EGRFW_DIAG_PASSES(sp, SETPOINT);
+    d->fail_now = (d->fail_now & ~mask) | fails;
+    d->pass_now = (d->pass_now & ~mask) | passes;
 }
 
-/* the DTCs of the position part's performance monitors (its second part's) */
+/* the DTCs judged every tick: the over-current trip, the non-finite guard */
+#define EGRFW_DIAG_TICK (EGRFW_DIAG_BIT(EGRFW_DTC_OVERCURRENT) | EGRFW_DIAG_BIT(EGRFW_DTC_INTERNAL))
+
+static void egrfw_diag_results_tick(egrfw_diag_t *d)
+{
+    const uint8_t oc = d->elec.oc.result, internal = d->internal.result;
+    egrfw_diag_put(d, EGRFW_DIAG_TICK, EGRFW_DIAG_FAILS(oc, OVERCURRENT) | EGRFW_DIAG_FAILS(internal, INTERNAL),
+                   EGRFW_DIAG_PASSES(oc, OVERCURRENT) | EGRFW_DIAG_PASSES(internal, INTERNAL));
+}
+
+/* ... the electrical monitor's step */
+#define EGRFW_DIAG_ELEC                                                                             \
+    (EGRFW_DIAG_BIT(EGRFW_DTC_MOTOR_OPEN) | EGRFW_DIAG_BIT(EGRFW_DTC_MOTOR_SHORT) |                  \
+     EGRFW_DIAG_BIT(EGRFW_DTC_CUR_SENSOR))
+
+static void egrfw_diag_results_elec(egrfw_diag_t *d)
+{
+    const uint8_t open = egrfw_elecmon_open(&d->elec), shrt = d->elec.shrt.result, sensor = d->elec.sensor.result;
+    egrfw_diag_put(d, EGRFW_DIAG_ELEC,
+                   EGRFW_DIAG_FAILS(open, MOTOR_OPEN) | EGRFW_DIAG_FAILS(shrt, MOTOR_SHORT) |
+                       EGRFW_DIAG_FAILS(sensor, CUR_SENSOR),
+                   EGRFW_DIAG_PASSES(open, MOTOR_OPEN) | EGRFW_DIAG_PASSES(shrt, MOTOR_SHORT) |
+                       EGRFW_DIAG_PASSES(sensor, CUR_SENSOR));
+}
+
+/* ... the supply part: supply voltage, setpoint input */
+#define EGRFW_DIAG_SUPPLY                                                                           \
+    (EGRFW_DIAG_BIT(EGRFW_DTC_VBAT_LOW) | EGRFW_DIAG_BIT(EGRFW_DTC_VBAT_HIGH) | EGRFW_DIAG_BIT(EGRFW_DTC_SETPOINT))
+
+static void egrfw_diag_results_supply(egrfw_diag_t *d)
+{
+    const uint8_t vlo = d->supply.low.result, vhi = d->supply.high.result, sp = d->setpoint.result;
+    egrfw_diag_put(d, EGRFW_DIAG_SUPPLY,
+                   EGRFW_DIAG_FAILS(vlo, VBAT_LOW) | EGRFW_DIAG_FAILS(vhi, VBAT_HIGH) | EGRFW_DIAG_FAILS(sp, SETPOINT),
+                   EGRFW_DIAG_PASSES(vlo, VBAT_LOW) | EGRFW_DIAG_PASSES(vhi, VBAT_HIGH) |
+                       EGRFW_DIAG_PASSES(sp, SETPOINT));
+}
+
+/* ... the thermal part */
+#define EGRFW_DIAG_THERMAL (EGRFW_DIAG_BIT(EGRFW_DTC_WINDING_HOT) | EGRFW_DIAG_BIT(EGRFW_DTC_BRIDGE_HOT))
+
+static void egrfw_diag_results_thermal(egrfw_diag_t *d)
+{
+    const uint8_t wh = d->winding.result, bh = d->bridge.result;
+    egrfw_diag_put(d, EGRFW_DIAG_THERMAL, EGRFW_DIAG_FAILS(wh, WINDING_HOT) | EGRFW_DIAG_FAILS(bh, BRIDGE_HOT),
+                   EGRFW_DIAG_PASSES(wh, WINDING_HOT) | EGRFW_DIAG_PASSES(bh, BRIDGE_HOT));
+}
+
+/* ... the sensors part: the position sensor */
+static void egrfw_diag_results_sensors(egrfw_diag_t *d)
+{
+    const uint8_t lo = egrfw_posmon_low(&d->pos), hi = egrfw_posmon_high(&d->pos);
+    const uint8_t stuck = d->pos.stuck.result, jump = d->pos.jump.result;
+    egrfw_diag_put(d, EGRFW_DIAG_POS_SENSOR,
+                   EGRFW_DIAG_FAILS(lo, POS_LOW) | EGRFW_DIAG_FAILS(hi, POS_HIGH) |
+                       EGRFW_DIAG_FAILS(stuck, POS_STUCK) | EGRFW_DIAG_FAILS(jump, POS_ERRATIC),
+                   EGRFW_DIAG_PASSES(lo, POS_LOW) | EGRFW_DIAG_PASSES(hi, POS_HIGH) |
+                       EGRFW_DIAG_PASSES(stuck, POS_STUCK) | EGRFW_DIAG_PASSES(jump, POS_ERRATIC));
+}
+
+/* ... the end-stop part */
+#define EGRFW_DIAG_STOPS (EGRFW_DIAG_BIT(EGRFW_DTC_LEARN_CLOSED) | EGRFW_DIAG_BIT(EGRFW_DTC_LEARN_OPEN))
+
+static void egrfw_diag_results_stops(egrfw_diag_t *d)
+{
+    const uint8_t lc = d->stop.closed_result, lop = d->stop.open_result;
+    egrfw_diag_put(d, EGRFW_DIAG_STOPS, EGRFW_DIAG_FAILS(lc, LEARN_CLOSED) | EGRFW_DIAG_FAILS(lop, LEARN_OPEN),
+                   EGRFW_DIAG_PASSES(lc, LEARN_CLOSED) | EGRFW_DIAG_PASSES(lop, LEARN_OPEN));
+}
+
+/* ... the performance part */
 #define EGRFW_DIAG_PERF                                                                             \
     (EGRFW_DIAG_BIT(EGRFW_DTC_DEVIATION) | EGRFW_DIAG_BIT(EGRFW_DTC_JAM_CLOSED) |                    \
      EGRFW_DIAG_BIT(EGRFW_DTC_JAM_OPEN) | EGRFW_DIAG_BIT(EGRFW_DTC_STICKING))
 
-/* ... of the position part's first: position sensor, supply, thermal models, end stops
- * (every DTC neither fast nor performance) */
-static void egrfw_diag_results_sensors(egrfw_diag_t *d)
-{
-    const uint32_t keep = (uint32_t)(EGRFW_DIAG_FAST | EGRFW_DIAG_PERF);
-    const uint8_t lo = egrfw_posmon_low(&d->pos), hi = egrfw_posmon_high(&d->pos);
-    const uint8_t stuck = d->pos.stuck.result, jump = d->pos.jump.result;
-    const uint8_t vlo = d->supply.low.result, vhi = d->supply.high.result;
-    const uint8_t wh = d->winding.result, bh = d->bridge.result;
-    const uint8_t lc = d->stop.closed_result, lop = d->stop.open_result;
-    d->fail_now = (d->fail_now & keep) | EGRFW_DIAG_FAILS(lo, POS_LOW) | EGRFW_DIAG_FAILS(hi, POS_HIGH) |
-                  EGRFW_DIAG_FAILS(stuck, POS_STUCK) | EGRFW_DIAG_FAILS(jump, POS_ERRATIC) |
-                  EGRFW_DIAG_FAILS(vlo, VBAT_LOW) | EGRFW_DIAG_FAILS(vhi, VBAT_HIGH) |
-                  EGRFW_DIAG_FAILS(wh, WINDING_HOT) | EGRFW_DIAG_FAILS(bh, BRIDGE_HOT) |
-                  EGRFW_DIAG_FAILS(lc, LEARN_CLOSED) | EGRFW_DIAG_FAILS(lop, LEARN_OPEN);
-    d->pass_now = (d->pass_now & keep) | EGRFW_DIAG_PASSES(lo, POS_LOW) | EGRFW_DIAG_PASSES(hi, POS_HIGH) |
-                  EGRFW_DIAG_PASSES(stuck, POS_STUCK) | EGRFW_DIAG_PASSES(jump, POS_ERRATIC) |
-                  EGRFW_DIAG_PASSES(vlo, VBAT_LOW) | EGRFW_DIAG_PASSES(vhi, VBAT_HIGH) |
-                  EGRFW_DIAG_PASSES(wh, WINDING_HOT) | EGRFW_DIAG_PASSES(bh, BRIDGE_HOT) |
-                  EGRFW_DIAG_PASSES(lc, LEARN_CLOSED) | EGRFW_DIAG_PASSES(lop, LEARN_OPEN);
-}
-
-/* ... and of its second: the performance monitors */
 static void egrfw_diag_results_perf(egrfw_diag_t *d)
 {
     const uint8_t jam_fail = (uint8_t)(d->jam.result == EGRFW_TEST_FAIL);
     const uint8_t dev = d->dev.deb.result, stick = d->stick.result;
     const uint8_t jc = (jam_fail && d->jam.dir < 0) ? EGRFW_TEST_NONE : d->jam.result;
     const uint8_t jo = (jam_fail && d->jam.dir > 0) ? EGRFW_TEST_NONE : d->jam.result;
-    d->fail_now = (d->fail_now & ~(uint32_t)EGRFW_DIAG_PERF) | EGRFW_DIAG_FAILS(dev, DEVIATION) |
-                  EGRFW_DIAG_FAILS(jc, JAM_CLOSED) | EGRFW_DIAG_FAILS(jo, JAM_OPEN) |
-                  EGRFW_DIAG_FAILS(stick, STICKING);
-    d->pass_now = (d->pass_now & ~(uint32_t)EGRFW_DIAG_PERF) | EGRFW_DIAG_PASSES(dev, DEVIATION) |
-                  EGRFW_DIAG_PASSES(jc, JAM_CLOSED) | EGRFW_DIAG_PASSES(jo, JAM_OPEN) |
-                  EGRFW_DIAG_PASSES(stick, STICKING);
+    egrfw_diag_put(d, EGRFW_DIAG_PERF,
+                   EGRFW_DIAG_FAILS(dev, DEVIATION) | EGRFW_DIAG_FAILS(jc, JAM_CLOSED) |
+                       EGRFW_DIAG_FAILS(jo, JAM_OPEN) | EGRFW_DIAG_FAILS(stick, STICKING),
+                   EGRFW_DIAG_PASSES(dev, DEVIATION) | EGRFW_DIAG_PASSES(jc, JAM_CLOSED) |
+                       EGRFW_DIAG_PASSES(jo, JAM_OPEN) | EGRFW_DIAG_PASSES(stick, STICKING));
 }
+
+/* every DTC in exactly one group (C99 has no static_assert) */
+#define EGRFW_DIAG_GROUPS_OR                                                                        \
+    (EGRFW_DIAG_TICK | EGRFW_DIAG_ELEC | EGRFW_DIAG_SUPPLY | EGRFW_DIAG_THERMAL | EGRFW_DIAG_POS_SENSOR |        \
+     EGRFW_DIAG_STOPS | EGRFW_DIAG_PERF)
+#define EGRFW_DIAG_GROUPS_SUM                                                                       \
+    (EGRFW_DIAG_TICK + EGRFW_DIAG_ELEC + EGRFW_DIAG_SUPPLY + EGRFW_DIAG_THERMAL + EGRFW_DIAG_POS_SENSOR +        \
+     EGRFW_DIAG_STOPS + EGRFW_DIAG_PERF)
+typedef char egrfw_diag_groups_cover[(EGRFW_DIAG_GROUPS_OR == EGRFW_DIAG_BIT(EGRFW_DTC_COUNT) - 1u &&
+                                      EGRFW_DIAG_GROUPS_SUM == EGRFW_DIAG_BIT(EGRFW_DTC_COUNT) - 1u)
+                                         ? 1
+                                         : -1];
 
 static void egrfw_diag_freeze(const egrfw_diag_t *d, const egrfw_diag_obs_t *o, egrfw_freeze_frame_t *ff)
 {
@@ -229,8 +280,6 @@ static void egrfw_diag_freeze(const egrfw_diag_t *d, const egrfw_diag_obs_t *o, 
     ff->t_bridge_C = d->bridge.t_C;
 }
 
-/* changed results to the DTC memory (one freeze frame, taken when a failure is among
- * them); usually none */
 /* the index of the lowest set bit of x (x != 0): RBIT + CLZ on the target */
 static uint8_t egrfw_diag_lowest(uint32_t x)
 {
@@ -246,29 +295,30 @@ static uint8_t egrfw_diag_lowest(uint32_t x)
 #endif
 }
 
+/* a changed result to the DTC memory (with a freeze frame when it is a failure); usually none */
 static uint8_t egrfw_diag_report(egrfw_diag_t *d, const egrfw_diag_obs_t *o)
 {
     const uint32_t changed = (d->fail_now ^ d->fail_rep) | (d->pass_now ^ d->pass_rep);
     egrfw_freeze_frame_t ff;
-    uint32_t rest;
+    uint8_t k;
+    uint32_t b;
     if (changed == 0u) {
         return 0u;
     }
-    if ((changed & d->fail_now) != 0u) {
+    /* one a tick, the lowest first: a tick's cost stays bounded (at power-up a score of
+     * results pass within a few frames) */
+    k = egrfw_diag_lowest(changed);
+    b = EGRFW_DIAG_BIT(k);
+    if ((d->fail_now & b) != 0u) {
         egrfw_diag_freeze(d, o, &ff);
     }
-    for (rest = changed; rest != 0u; rest &= rest - 1u) {  /* the changed bits only, lowest first */
-        const uint8_t k = egrfw_diag_lowest(rest);
-        const uint32_t b = EGRFW_DIAG_BIT(k);
-        egrfw_dtc_report(&d->dtc, k,
-                         ((d->fail_now & b) != 0u) ? EGRFW_TEST_FAIL
-                                                    : (((d->pass_now & b) != 0u) ? EGRFW_TEST_PASS : EGRFW_TEST_NONE),
-                         &ff);
-        d->confirmed = (d->confirmed & ~b) |
-                       (((egrfw_dtc_status(&d->dtc, k) & (uint8_t)EGRFW_DTC_CDTC) != 0u) ? b : 0u);
-    }
-    d->fail_rep = d->fail_now;
-    d->pass_rep = d->pass_now;
+    egrfw_dtc_report(&d->dtc, k,
+                     ((d->fail_now & b) != 0u) ? EGRFW_TEST_FAIL
+                                                : (((d->pass_now & b) != 0u) ? EGRFW_TEST_PASS : EGRFW_TEST_NONE),
+                     &ff);
+    d->confirmed = (d->confirmed & ~b) | (((egrfw_dtc_status(&d->dtc, k) & (uint8_t)EGRFW_DTC_CDTC) != 0u) ? b : 0u);
+    d->fail_rep = (d->fail_rep & ~b) | (d->fail_now & b);
+    d->pass_rep = (d->pass_rep & ~b) | (d->pass_now & b);
     return 1u;
 }
 
@@ -279,61 +329,107 @@ static uint8_t egrfw_diag_perf(const egrfw_diag_t *d, const egrfw_diag_obs_t *o,
                      d->out.reaction <= EGRFW_REACT_RETRY);
 }
 
+/* the electrical monitor's step on the frame's means; its still-valve tests while the
+ * position sensor is not suspect (no count change for a while, and no EMF travel the
+ * counts did not show) */
+static void egrfw_diag_elec(egrfw_diag_t *d, const egrfw_diag_obs_t *o)
+{
+    egrfw_elecmon_step(&d->elec, o, (uint8_t)(egrfw_posmon_still(&d->pos) && d->pos.travel_pct <= 0.0f));
+    egrfw_diag_results_elec(d);
+}
+
+/* the supply part: supply voltage, the setpoint input (its flag holds until a valid setpoint
+ * comes: one sample stands for the frame's ticks); a change of the suspension is the reaction's */
+static void egrfw_diag_supply(egrfw_diag_t *d, const egrfw_diag_obs_t *o)
+{
+    const uint8_t suspend = d->supply.suspend;
+    egrfw_supplymon_step(&d->supply, o->vbat_V);
+    (void)egrfw_debounce_step_n(&d->setpoint, o->setpoint_invalid ? EGRFW_TEST_FAIL : EGRFW_TEST_PASS, d->frame_n);
+    egrfw_diag_results_supply(d);
+    d->react_due |= (uint8_t)(d->supply.suspend != suspend);
+}
+
+/* the thermal part: both models on the mean I2 since the last; a change of the derating
+ * limit is the reaction's */
 static void egrfw_diag_thermal(egrfw_diag_t *d)
 {
     const float i2 = (d->i2_n > 0u) ? d->i2_sum_A2 / (float)d->i2_n : 0.0f;
+    const float lim = egrfw_minf(d->winding.i_lim_A, d->bridge.i_lim_A);
     (void)egrfw_thermal_step(&d->winding, i2, d->i_max_A);
     (void)egrfw_thermal_step(&d->bridge, i2, d->i_max_A);
     d->i2_sum_A2 = 0.0f;
     d->i2_n = 0u;
+    egrfw_diag_results_thermal(d);
+    d->react_due |= (uint8_t)(egrfw_minf(d->winding.i_lim_A, d->bridge.i_lim_A) != lim);
 }
 
-/* the position part, first: supply, thermal models, the frame's observation, the position
- * sensor and the end stops */
-static void egrfw_diag_pos_sensors(egrfw_diag_t *d, const egrfw_diag_obs_t *o)
+/* the sensors part: the frame's observation, the position sensor */
+static void egrfw_diag_sensors(egrfw_diag_t *d, const egrfw_diag_obs_t *o)
 {
     egrfw_diag_frame_t *f = &d->frame;
     const float i = egrfw_isfinite(o->i_meas_A) ? o->i_meas_A : 0.0f;
     const uint8_t circuit = (uint8_t)((d->fail_now & EGRFW_DIAG_CIRCUIT) != 0u);
-    const uint8_t pos_ok = (uint8_t)((d->fail_now & EGRFW_DIAG_POS_SENSOR) == 0u);
-    egrfw_supplymon_step(&d->supply, o->vbat_V);
-    egrfw_diag_thermal(d);
     f->o = *o;
     f->i_A = i;
     f->i_lim_A = egrfw_minf(d->winding.i_lim_A, d->bridge.i_lim_A);
     f->perf = egrfw_diag_perf(d, o, circuit);
     f->into_stop = (uint8_t)((i > 0.0f && d->stop.at_open) || (i < 0.0f && d->stop.at_closed));
+    f->pos_ok = (uint8_t)((d->fail_now & EGRFW_DIAG_POS_SENSOR) == 0u);
     egrfw_posmon_step(&d->pos, o->pos_adc, egrfw_elecmon_take_emf(&d->elec), egrfw_absf(i),
                       (uint8_t)(o->bridge_on && !d->supply.suspend && !circuit));
-    egrfw_endstop_step(&d->stop, o->pos_adc, o->setpoint_pct, i, o->bridge_on, pos_ok);
     egrfw_diag_results_sensors(d);
 }
 
-/* ... second: the performance monitors on the frame's observation */
-static void egrfw_diag_pos_perf(egrfw_diag_t *d, float spring_A)
+/* the end-stop part on the sensors part's observation */
+static void egrfw_diag_stops(egrfw_diag_t *d)
+{
+    const egrfw_diag_frame_t *f = &d->frame;
+    egrfw_endstop_step(&d->stop, f->o.pos_adc, f->o.setpoint_pct, f->i_A, f->o.bridge_on, f->pos_ok);
+    egrfw_diag_results_stops(d);
+}
+
+/* the performance part on the sensors part's observation, then the cleaning routine; the
+ * freeing retry is the reaction's while it runs and when it ends */
+static void egrfw_diag_perf_part(egrfw_diag_t *d, float spring_A)
 {
     const egrfw_diag_frame_t *f = &d->frame;
     const egrfw_diag_obs_t *o = &f->o;
+    const uint8_t jam = d->jam.phase;
     egrfw_devmon_step(&d->dev, o->setpoint_pct, o->pos_pct, f->perf);
     egrfw_jammon_step(&d->jam, o->pos_adc, f->i_A, o->setpoint_pct - o->pos_pct, f->i_lim_A, f->into_stop,
                       (uint8_t)(f->perf && f->i_lim_A >= 0.95f * d->i_max_A));
     egrfw_stickmon_step(&d->stick, o->pos_adc, f->i_A, spring_A, f->perf);
     egrfw_diag_results_perf(d);
+    d->react_due |= (uint8_t)(jam != EGRFW_JAM_IDLE || d->jam.phase != EGRFW_JAM_IDLE);
+    if (d->out.reaction > EGRFW_REACT_DERATE) {
+        egrfw_clean_cancel(&d->clean);
+    }
+    d->out.clean_active = egrfw_clean_step(&d->clean);
+    d->out.setpoint_pct = d->clean.setpoint_pct;
 }
 
-/* the position part of this tick: whole (pos_stage 0, when pos_fresh), or one of its two parts;
- * 1 when it is complete */
-static uint8_t egrfw_diag_pos_part(egrfw_diag_t *d, const egrfw_diag_obs_t *o)
+/* the frame's parts of this tick, in this order when several share it */
+static void egrfw_diag_parts(egrfw_diag_t *d, const egrfw_diag_obs_t *o)
 {
-    const uint8_t s = o->pos_stage;
-    if ((s == 0u) ? o->pos_fresh : (s == 1u)) {
-        egrfw_diag_pos_sensors(d, o);
+    const uint8_t p = o->parts;
+    if ((p & EGRFW_DIAG_PART_ELEC) != 0u) {
+        egrfw_diag_elec(d, o);
     }
-    if ((s == 0u) ? o->pos_fresh : (s == 2u)) {
-        egrfw_diag_pos_perf(d, o->spring_A);
-        return 1u;
+    if ((p & EGRFW_DIAG_PART_SUPPLY) != 0u) {
+        egrfw_diag_supply(d, o);
     }
-    return 0u;
+    if ((p & EGRFW_DIAG_PART_THERMAL) != 0u) {
+        egrfw_diag_thermal(d);
+    }
+    if ((p & EGRFW_DIAG_PART_SENSORS) != 0u) {
+        egrfw_diag_sensors(d, o);
+    }
+    if ((p & EGRFW_DIAG_PART_STOPS) != 0u) {
+        egrfw_diag_stops(d);
+    }
+    if ((p & EGRFW_DIAG_PART_PERF) != 0u) {
+        egrfw_diag_perf_part(d, o->spring_A);
+    }
 }
 
 /* the most severe reaction of the failed and latched DTCs (latching the new ones), the
@@ -362,43 +458,28 @@ static void egrfw_diag_react(egrfw_diag_t *d)
                                                      : 0.0f;
 }
 
-/* the reaction's inputs change with a result (reported), in the position part, or with a
- * reset or a clear only: else it stands */
-static void egrfw_diag_react_due(egrfw_diag_t *d, const egrfw_diag_obs_t *o, uint8_t reported)
-{
-    if (reported || o->pos_fresh || o->pos_stage != 0u || d->react_due) {
-        d->react_due = 0u;
-        egrfw_diag_react(d);
-    }
-}
-
-static void egrfw_diag_cleaning(egrfw_diag_t *d)
-{
-    if (d->out.reaction > EGRFW_REACT_DERATE) {
-        egrfw_clean_cancel(&d->clean);
-    }
-    d->out.clean_active = egrfw_clean_step(&d->clean);
-    d->out.setpoint_pct = d->clean.setpoint_pct;
-}
-
+/* The tick: first what must run every tick (the non-finite guard, the over-current trip and
+ * the electrical sums, the I2 sum), its results and every result not yet reported into the
+ * DTC memory and the reaction (which otherwise stands); then the frame's parts of this tick
+ * (their results reach the memory and the reaction in the next tick, so that no tick
+ * carries a part and the reporting of what it found). */
 void egrfw_diag_step(egrfw_diag_t *d, const egrfw_diag_obs_t *o)
 {
-    uint8_t done;
     d->tick++;
     (void)egrfw_debounce_step(&d->internal, o->nonfinite ? EGRFW_TEST_FAIL : EGRFW_TEST_PASS);
-    (void)egrfw_debounce_step(&d->setpoint, o->setpoint_invalid ? EGRFW_TEST_FAIL : EGRFW_TEST_PASS);
+    egrfw_elecmon_sample(&d->elec, o);
     if (egrfw_isfinite(o->i_meas_A) && d->i2_n < 0xFFFFu) {
         const float i = egrfw_clampf(o->i_meas_A, -1.0e3f, 1.0e3f);
         d->i2_sum_A2 += i * i;
         d->i2_n++;
     }
-    /* still: no count change for a while, and no EMF travel the counts did not show */
-    egrfw_elecmon_step(&d->elec, o, (uint8_t)(egrfw_posmon_still(&d->pos) && d->pos.travel_pct <= 0.0f));
-    egrfw_diag_results_fast(d);
-    done = egrfw_diag_pos_part(d, o);
-    egrfw_diag_react_due(d, o, egrfw_diag_report(d, o));
-    if (done) {
-        egrfw_diag_cleaning(d);
+    egrfw_diag_results_tick(d);
+    if (egrfw_diag_report(d, o) || d->react_due) {
+        d->react_due = 0u;
+        egrfw_diag_react(d);
+    }
+    if (o->parts != 0u) {
+        egrfw_diag_parts(d, o);
     }
 }
 

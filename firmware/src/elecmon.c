@@ -78,7 +78,21 @@ static int32_t egrfw_elecmon_debouncers(egrfw_elecmon_t *m, const egrfw_elecmon_
     return r;
 }
 
-int32_t egrfw_elecmon_init(egrfw_elecmon_t *m, const egrfw_elecmon_cfg_t *cfg, float ts_s)
+/* 1 - (1 - filt)^n: the low-pass of n ticks in one step (filt itself for n = 1) */
+static float egrfw_elecmon_filt_n(float filt, uint8_t n)
+{
+    float keep = 1.0f;
+    uint8_t k;
+    if (n == 1u) {
+        return filt;
+    }
+    for (k = 0u; k < n; k++) {
+        keep *= 1.0f - filt;
+    }
+    return 1.0f - keep;
+}
+
+int32_t egrfw_elecmon_init(egrfw_elecmon_t *m, const egrfw_elecmon_cfg_t *cfg, float ts_s, uint8_t n)
 {
     int32_t r = egrfw_elecmon_check(cfg);
     if (r == EGRFW_OK) {
@@ -87,6 +101,9 @@ int32_t egrfw_elecmon_init(egrfw_elecmon_t *m, const egrfw_elecmon_cfg_t *cfg, f
     if (r == EGRFW_OK && !egrfw_in_range(ts_s, 1.0e-7f, cfg->l_H / cfg->r_ohm)) {
         r = EGRFW_BAD(egrfw_elecmon_cfg_t, l_H);  /* the model wants ts within the electrical time constant */
     }
+    if (r == EGRFW_OK && n < 1u) {
+        r = EGRFW_BAD(egrfw_elecmon_cfg_t, filt);  /* no step period: the filters' rate */
+    }
     if (r == EGRFW_OK) {
         r = egrfw_elecmon_debouncers(m, cfg);
     }
@@ -94,13 +111,31 @@ int32_t egrfw_elecmon_init(egrfw_elecmon_t *m, const egrfw_elecmon_cfg_t *cfg, f
         return r;
     }
     m->cfg = cfg;
-    m->ts_s = ts_s;
-    m->a = 1.0f / (1.0f + ts_s * cfg->r_ohm / cfg->l_H);
-    m->b = ts_s / cfg->l_H;
+    m->n = n;
+    m->step_s = (float)n * ts_s;  /* n = 1: ts_s itself */
+    m->inv_n = 1.0f / (float)n;
+    m->filt = egrfw_elecmon_filt_n(cfg->filt, n);
+    m->frozen_w = (uint8_t)((n <= 10u) ? n * EGRFW_ELEC_FROZEN_WEIGHT : 255u);
+    /* the model's backward-Euler step over the whole step period (stable for any step;
+     * accurate while the step is within a few electrical time constants) */
+    m->a = 1.0f / (1.0f + m->step_s * cfg->r_ohm / cfg->l_H);
+    m->b = m->step_s / cfg->l_H;
     m->emf_band_A = cfg->emf_band_V / cfg->r_ohm;  /* the still test's quotients, once */
     m->tol_ratio = cfg->rl_tol / (1.0f - cfg->rl_tol);
     egrfw_elecmon_reset(m);
     return EGRFW_OK;
+}
+
+/* the step's sums start over */
+static void egrfw_elecmon_restart(egrfw_elecmon_t *m)
+{
+    m->sum_i_A = 0.0f;
+    m->sum_v_V = 0.0f;
+    m->sum_vbat_V = 0.0f;
+    m->count = 0u;
+    m->on_n = 0u;
+    m->frozen_seen = 0u;
+    m->skip = 0u;
 }
 
 void egrfw_elecmon_reset(egrfw_elecmon_t *m)
@@ -119,12 +154,15 @@ void egrfw_elecmon_reset(egrfw_elecmon_t *m)
     m->emf_V = 0.0f;
     m->emf_lo_V = 0.0f;
     m->emf_lo_Vs = 0.0f;
+    m->i_step_A = 0.0f;
     m->frozen = 0u;
     m->off = 0u;
     m->started = 0u;
+    m->stepped = 0u;
+    egrfw_elecmon_restart(m);
 }
 
-/* a reading bit-identical to the last one while the applied voltage keeps moving */
+/* a reading bit-identical to the last one while the applied voltage keeps moving (every tick) */
 static uint8_t egrfw_elecmon_frozen(egrfw_elecmon_t *m, float i, float v)
 {
     const egrfw_elecmon_cfg_t *c = m->cfg;
@@ -138,20 +176,29 @@ static uint8_t egrfw_elecmon_frozen(egrfw_elecmon_t *m, float i, float v)
     return (uint8_t)(m->frozen >= c->frozen_n && m->frozen_V >= c->frozen_V);
 }
 
-/* the observed back-EMF and its lower bound in magnitude */
-static void egrfw_elecmon_emf(egrfw_elecmon_t *m, float i, float v, uint8_t on)
+/* the step's means (the sums times 1/n) */
+typedef struct {
+    float i;                     /* current, A */
+    float v;                     /* applied voltage, V */
+    float vbat;                  /* supply, V */
+} egrfw_elecmon_means_t;
+
+/* the observed back-EMF over the step and its lower bound in magnitude: the step's mean
+ * voltage, current and di/dt (the mean of L di/dt over the step is L times the change of
+ * the current over it, from the last reading of the last step to this one's) */
+static void egrfw_elecmon_emf(egrfw_elecmon_t *m, const egrfw_elecmon_means_t *x, float i_last, uint8_t on)
 {
     const egrfw_elecmon_cfg_t *c = m->cfg;
-    if (on && m->started) {
-        const float e = v - c->r_ohm * i - c->l_H * (i - m->i_prev_A) / m->ts_s;
-        m->emf_V += c->filt * (e - m->emf_V);
+    if (on && m->stepped) {
+        const float e = x->v - c->r_ohm * x->i - c->l_H * (i_last - m->i_step_A) / m->step_s;
+        m->emf_V += m->filt * (e - m->emf_V);
         m->emf_lo_V = egrfw_maxf(0.0f, egrfw_absf(m->emf_V) - c->rl_tol * c->r_ohm * egrfw_absf(m->i_filt_A) -
                                            c->emf_band_V);
     } else {
         m->emf_V = 0.0f;
         m->emf_lo_V = 0.0f;
     }
-    m->emf_lo_Vs = egrfw_minf(m->emf_lo_Vs + m->emf_lo_V * m->ts_s, 1.0e3f);
+    m->emf_lo_Vs = egrfw_minf(m->emf_lo_Vs + m->emf_lo_V * m->step_s, 1.0e3f);
 }
 
 static uint8_t egrfw_elecmon_sensor(int in_band, uint8_t sensor_evidence)
@@ -189,11 +236,10 @@ static void egrfw_elecmon_still(egrfw_elecmon_t *m, float v, uint8_t *open, uint
 /* moving: an open circuit shows as a saturated duty without current; opening only (against
  * the return spring: closing at full duty the motor runs up to its no-load speed, where the
  * back-EMF takes the supply and no current flows either) */
-static uint8_t egrfw_elecmon_moving(egrfw_elecmon_t *m, const egrfw_diag_obs_t *o, float v)
+static uint8_t egrfw_elecmon_moving(egrfw_elecmon_t *m, float i_ref, float v, float vbat)
 {
     const egrfw_elecmon_cfg_t *c = m->cfg;
-    const uint8_t sat = (uint8_t)(v >= c->sat_duty * o->vbat_V && o->vbat_V > 0.0f &&
-                                  egrfw_absf(o->i_ref_A) >= c->open_expect_A);
+    const uint8_t sat = (uint8_t)(v >= c->sat_duty * vbat && vbat > 0.0f && egrfw_absf(i_ref) >= c->open_expect_A);
     m->i_model_A = m->i_filt_A;  /* the model starts from the measurement when the valve stops */
     if (!sat) {
         return EGRFW_TEST_NONE;
@@ -209,68 +255,120 @@ static float egrfw_elecmon_freewheel(const egrfw_elecmon_t *m, float vbat_V)
     return (n * im > 0.0f) ? n : 0.0f;
 }
 
-static void egrfw_elecmon_tests(egrfw_elecmon_t *m, const egrfw_diag_obs_t *o, uint8_t still, uint8_t frozen,
-                                float v)
+/* one step's sample results */
+typedef struct {
+    uint8_t open;                /* open load, still valve */
+    uint8_t open_sat;            /* open load, moving (saturated duty) */
+    uint8_t shrt;                /* short */
+    uint8_t sensor;              /* current sensor */
+} egrfw_elecmon_samples_t;
+
+/* bridge off over the whole step: no current can flow once the freewheeling current is gone */
+static uint8_t egrfw_elecmon_off(egrfw_elecmon_t *m, float vbat, uint8_t still)
+{
+    const uint32_t off = (uint32_t)m->off + m->n;
+    m->off = (uint16_t)((off < 0xFFFFu) ? off : 0xFFFFu);
+    m->i_model_A = egrfw_elecmon_freewheel(m, vbat);
+    if (m->off >= m->cfg->off_n && still) {
+        return (egrfw_absf(m->i_filt_A) > m->cfg->band_A) ? EGRFW_TEST_FAIL : EGRFW_TEST_PASS;
+    }
+    return EGRFW_TEST_NONE;
+}
+
+/* the step's sample results: bridge off over the whole step, on over the whole step (the
+ * still valve's tests or the moving one's), or switched within it (no verdict, the model
+ * follows the measurement) */
+static void egrfw_elecmon_judge(egrfw_elecmon_t *m, const egrfw_elecmon_means_t *x, float i_ref, uint8_t still,
+                                egrfw_elecmon_samples_t *s)
+{
+    if (m->on_n == 0u) {
+        s->sensor = egrfw_elecmon_off(m, x->vbat, still);
+        return;
+    }
+    m->off = 0u;
+    if (m->on_n != m->count) {
+        m->i_model_A = m->i_filt_A;
+    } else if (still) {
+        egrfw_elecmon_still(m, x->v, &s->open, &s->shrt, &s->sensor);
+    } else {
+        s->open_sat = egrfw_elecmon_moving(m, i_ref, x->v, x->vbat);
+    }
+}
+
+/* the step's sample results, into the debouncers (each counts the step's ticks) */
+static void egrfw_elecmon_tests(egrfw_elecmon_t *m, const egrfw_elecmon_means_t *x, float i_ref, uint8_t still)
+{
+    egrfw_elecmon_samples_t s = {EGRFW_TEST_NONE, EGRFW_TEST_NONE, EGRFW_TEST_NONE, EGRFW_TEST_NONE};
+    egrfw_elecmon_judge(m, x, i_ref, still, &s);
+    (void)egrfw_debounce_step_n(&m->open, s.open, m->n);
+    (void)egrfw_debounce_step_n(&m->open_sat, s.open_sat, m->n);
+    (void)egrfw_debounce_step_n(&m->shrt, s.shrt, m->n);
+    /* bit-identical readings under a moving voltage: strong evidence, each tick of it counts
+     * EGRFW_ELEC_FROZEN_WEIGHT times (a stuck sensor trips within about 1 ms; the residual
+     * test, which a creeping valve can fool for a while, keeps its debounce) */
+    if (m->frozen_seen) {
+        (void)egrfw_debounce_step_n(&m->sensor, EGRFW_TEST_FAIL, m->frozen_w);
+    } else {
+        (void)egrfw_debounce_step_n(&m->sensor, s.sensor, m->n);
+    }
+}
+
+void egrfw_elecmon_sample(egrfw_elecmon_t *m, const egrfw_diag_obs_t *o)
 {
     const egrfw_elecmon_cfg_t *c = m->cfg;
-    uint8_t open = EGRFW_TEST_NONE, open_sat = EGRFW_TEST_NONE, shrt = EGRFW_TEST_NONE;
-    uint8_t sensor = frozen ? EGRFW_TEST_FAIL : EGRFW_TEST_NONE;
+    const float i = o->i_meas_A;
+    const float v = o->v_applied_V;
+    /* NaN when one of them is not finite (x - x: NaN for NaN and inf, else 0) */
+    const float z = (i - i) + (v - v) + (o->vbat_V - o->vbat_V) + (o->i_ref_A - o->i_ref_A);
 
-    if (!o->bridge_on) {
-        m->off = egrfw_sat_inc16(m->off);
-        m->i_model_A = egrfw_elecmon_freewheel(m, o->vbat_V);
-        if (m->off >= c->off_n && still && !frozen) {  /* no current can flow */
-            sensor = (egrfw_absf(m->i_filt_A) > c->band_A) ? EGRFW_TEST_FAIL : EGRFW_TEST_PASS;
-        }
-    } else if (still) {
-        uint8_t s = EGRFW_TEST_NONE;
-        m->off = 0u;
-        egrfw_elecmon_still(m, v, &open, &shrt, &s);
-        if (!frozen) {
-            sensor = s;
-        }
-    } else {
-        m->off = 0u;
-        open_sat = egrfw_elecmon_moving(m, o, v);
+    if (z != z) {
+        m->skip = 1u;  /* the tick is the controller's safe state; its step judges nothing */
+        return;
     }
-    (void)egrfw_debounce_step(&m->open, open);
-    (void)egrfw_debounce_step(&m->open_sat, open_sat);
-    (void)egrfw_debounce_step(&m->shrt, shrt);
-    /* bit-identical readings under a moving voltage: strong evidence, it counts
-     * EGRFW_ELEC_FROZEN_WEIGHT times (a stuck sensor trips within about 1 ms; the
-     * residual test, which a creeping valve can fool for a while, keeps its debounce) */
-    if (frozen) {
-        (void)egrfw_debounce_step_n(&m->sensor, sensor, EGRFW_ELEC_FROZEN_WEIGHT);
+    /* the trip judges the drive: with the bridge off there is nothing to trip (a current then
+     * is the motor's, braked by its back-EMF) */
+    if (o->bridge_on) {
+        (void)egrfw_debounce_step(&m->oc, (egrfw_absf(i) > c->oc_A) ? EGRFW_TEST_FAIL : EGRFW_TEST_PASS);
+        m->on_n = egrfw_sat_inc16(m->on_n);
     } else {
-        (void)egrfw_debounce_step(&m->sensor, sensor);
+        (void)egrfw_debounce_step(&m->oc, EGRFW_TEST_NONE);
     }
+    m->frozen_seen |= egrfw_elecmon_frozen(m, i, v);
+    /* raw: the step limits the means, so a wild sample cannot make a filter or the model infinite */
+    m->sum_i_A += i;
+    m->sum_v_V += v;
+    m->sum_vbat_V += o->vbat_V;
+    m->count = egrfw_sat_inc16(m->count);
+    m->i_prev_A = i;
+    m->v_prev_V = v;
+    m->started = 1u;
+}
+
+/* x within [-lim, lim] (a sum of wild readings may be infinite: it ends at the limit) */
+static float egrfw_elecmon_limit(float x, float lim)
+{
+    return egrfw_clampf(x, -lim, lim);
 }
 
 void egrfw_elecmon_step(egrfw_elecmon_t *m, const egrfw_diag_obs_t *o, uint8_t still)
 {
-    const egrfw_elecmon_cfg_t *c = m->cfg;
-    /* limited, so a wild sample cannot make a filter or the model infinite */
-    const float i = egrfw_clampf(o->i_meas_A, -1.0e4f, 1.0e4f);
-    const float v = egrfw_clampf(o->v_applied_V, -1.0e3f, 1.0e3f);
-    uint8_t frozen;
-
-    if (!egrfw_isfinite(o->i_meas_A) || !egrfw_isfinite(o->v_applied_V) || !egrfw_isfinite(o->vbat_V) ||
-        !egrfw_isfinite(o->i_ref_A)) {
-        return;  /* the tick is the controller's safe state; nothing to judge */
+    egrfw_elecmon_means_t x;
+    float i_last;
+    if (m->skip || m->count != m->n) {
+        egrfw_elecmon_restart(m);  /* a tick of the step was not finite, or a partial step */
+        return;
     }
-    /* the trip judges the drive: with the bridge off there is nothing to trip (a current then
-     * is the motor's, braked by its back-EMF) */
-    (void)egrfw_debounce_step(&m->oc, !o->bridge_on ? EGRFW_TEST_NONE
-                                                    : ((egrfw_absf(o->i_meas_A) > c->oc_A) ? EGRFW_TEST_FAIL
-                                                                                           : EGRFW_TEST_PASS));
-    m->i_filt_A += c->filt * (i - m->i_filt_A);
-    frozen = egrfw_elecmon_frozen(m, i, v);
-    egrfw_elecmon_tests(m, o, still, frozen, v);
-    m->r_filt_A += c->filt * ((i - m->i_model_A) - m->r_filt_A);
-    egrfw_elecmon_emf(m, i, v, o->bridge_on);
-    m->i_prev_A = i;
-    m->v_prev_V = v;
-    m->started = 1u;
+    x.i = egrfw_elecmon_limit(m->sum_i_A * m->inv_n, 1.0e4f);
+    x.v = egrfw_elecmon_limit(m->sum_v_V * m->inv_n, 1.0e3f);
+    x.vbat = m->sum_vbat_V * m->inv_n;
+    i_last = egrfw_elecmon_limit(m->i_prev_A, 1.0e4f);
+    m->i_filt_A += m->filt * (x.i - m->i_filt_A);
+    egrfw_elecmon_tests(m, &x, o->i_ref_A, still);
+    m->r_filt_A += m->filt * ((x.i - m->i_model_A) - m->r_filt_A);
+    egrfw_elecmon_emf(m, &x, i_last, (uint8_t)(m->on_n == m->count));
+    m->i_step_A = i_last;
+    m->stepped = 1u;
+    egrfw_elecmon_restart(m);
 }
 
 float egrfw_elecmon_take_emf(egrfw_elecmon_t *m)

@@ -244,7 +244,7 @@ static void test_supply_suspend_resume(void **state)
     rig_run(&r, 200, NULL);
     assert_int_equal(r.out.enable, 1u);
     r.in.vbat_V = 4.0f;
-    rig_run(&r, 10, NULL);
+    rig_run(&r, 11, NULL);  /* the supply is judged once a frame, the reaction follows in the next tick */
     assert_int_equal(r.out.enable, 0u);
     assert_int_equal(r.c.tlm.reaction, EGRFW_REACT_SUSPEND);
     assert_true(r.c.flags & EGRFW_FLAG_SUSPENDED);

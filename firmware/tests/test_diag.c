@@ -9,6 +9,8 @@
 #define POS_TS 0.5e-3f
 #define SECOND 20000
 #define WARM (SECOND / 5)  /* past the power-up suppression */
+/* the supervisor's frame parts of tick k: all of them in the first tick of each 10-tick frame */
+#define FRAME_PARTS(k) ((uint8_t)(((k) % 10u == 0u) ? EGRFW_DIAG_PARTS : 0u))
 
 typedef struct {
     egrfw_diag_cfg_t cfg;
@@ -60,7 +62,7 @@ static void rig_tick(rig_t *r)
     r->i_true = a * r->i_true + (1.0f - a) * r->o.v_applied_V / r->r_ohm;
     r->o.i_meas_A = r->i_true + 0.05f * ((float)(r->rng >> 8) * (1.0f / 8388608.0f) - 1.0f);
     r->o.i_ref_A = r->i_true;
-    r->o.pos_fresh = (uint8_t)(r->tick % 10u == 0u);
+    r->o.parts = FRAME_PARTS(r->tick);  /* every part in the frame's first tick */
     egrfw_diag_step(&r->d, &r->o);
     /* the controller obeys: bridge off in the safe state and while suspended */
     r->o.bridge_on = (uint8_t)(r->d.out.reaction < EGRFW_REACT_SUSPEND);
@@ -403,7 +405,7 @@ static void test_diag_edges(void **state)
     r.o.setpoint_pct = (float)INFINITY;
     r.o.pos_pct = (float)NAN;
     for (int k = 0; k < 40; k++) {
-        r.o.pos_fresh = (uint8_t)(k % 10 == 0);
+        r.o.parts = FRAME_PARTS(k);
         egrfw_diag_step(&r.d, &r.o);
     }
     ff = &r.d.dtc.mem.entry[EGRFW_DTC_INTERNAL].ff;
@@ -418,7 +420,7 @@ static void test_diag_edges(void **state)
     assert_true((status(&r, EGRFW_DTC_INTERNAL) & EGRFW_DTC_TF) != 0u);
     /* no position task for a while: the thermal model gets the mean of the ticks between */
     rig_init(&r);
-    r.o.pos_fresh = 0u;
+    r.o.parts = 0u;
     for (int k = 0; k < 1000; k++) {
         r.o.i_meas_A = 5.0f;
         r.o.v_applied_V = 0.5f;
@@ -426,7 +428,7 @@ static void test_diag_edges(void **state)
     }
     assert_int_equal(r.d.i2_n, 1000u);
     ASSERT_NEAR(r.d.i2_sum_A2, 25000.0f, 1.0f);
-    r.o.pos_fresh = 1u;
+    r.o.parts = EGRFW_DIAG_PARTS;
     egrfw_diag_step(&r.d, &r.o);
     assert_int_equal(r.d.i2_n, 0u);
     assert_true(r.d.winding.t_C > r.cfg.winding.t_amb_C);
@@ -482,7 +484,7 @@ static void test_diag_position_stuck_while_moving(void **state)
         r.o.v_applied_V = 6.5f;
         r.o.i_meas_A = 5.0f + 0.01f * (float)(k & 3);
         r.o.i_ref_A = 5.0f;
-        r.o.pos_fresh = (uint8_t)(k % 10 == 0);
+        r.o.parts = FRAME_PARTS(k);
         egrfw_diag_step(&r.d, &r.o);
     }
     assert_true(k < 200);  /* within 10 ms */

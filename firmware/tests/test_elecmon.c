@@ -15,12 +15,19 @@ static egrfw_elecmon_cfg_t cfg_default(void)
 }
 
 #define BAD(field) EGRFW_BAD(egrfw_elecmon_cfg_t, field)
+
+/* one tick of a monitor that steps every tick (n = 1: the sample and the step together) */
+static void tick1(egrfw_elecmon_t *m, const egrfw_diag_obs_t *o, uint8_t still)
+{
+    egrfw_elecmon_sample(m, o);
+    egrfw_elecmon_step(m, o, still);
+}
 #define BAD_DEB(sub, field) ((int32_t)(EGRFW_BAD(egrfw_debounce_cfg_t, field) + offsetof(egrfw_elecmon_cfg_t, sub)))
 
 static int32_t init_with(egrfw_elecmon_cfg_t *c)
 {
     egrfw_elecmon_t m;
-    return egrfw_elecmon_init(&m, c, TS);
+    return egrfw_elecmon_init(&m, c, TS, 1u);
 }
 
 static void test_elecmon_init_names_the_field(void **state)
@@ -64,8 +71,8 @@ static void test_elecmon_init_names_the_field(void **state)
     CHECK(emf_band_V, 0.0f, EGRFW_OK);
 #undef CHECK
     c = cfg_default();
-    assert_int_equal(egrfw_elecmon_init(&m, &c, 0.0f), BAD(l_H));
-    assert_int_equal(egrfw_elecmon_init(&m, &c, 2.0e-3f), BAD(l_H));
+    assert_int_equal(egrfw_elecmon_init(&m, &c, 0.0f, 1u), BAD(l_H));
+    assert_int_equal(egrfw_elecmon_init(&m, &c, 2.0e-3f, 1u), BAD(l_H));
 }
 
 /* a still armature: the true current, the sensor's reading and the observation */
@@ -93,7 +100,7 @@ static void plant_init(plant_t *p, float r_ohm)
     p->o.pos_pct = 50.0f;
     p->o.spring_A = 0.0f;
     p->o.pos_adc = 512u;
-    p->o.pos_fresh = 0u;
+    p->o.parts = 0u;
     p->o.bridge_on = 1u;
     p->o.active = 1u;
     p->o.nonfinite = 0u;
@@ -119,7 +126,7 @@ static int run(egrfw_elecmon_t *m, plant_t *p, float v, uint8_t still, int n)
 {
     for (int k = 0; k < n; k++) {
         plant_step(p, v);
-        egrfw_elecmon_step(m, &p->o, still);
+        tick1(m, &p->o, still);
     }
     return n;
 }
@@ -141,7 +148,7 @@ static void test_elecmon_healthy_valve_within_tolerance(void **state)
         egrfw_elecmon_t m;
         plant_t p;
         plant_init(&p, r[j]);
-        assert_int_equal(egrfw_elecmon_init(&m, &c, TS), EGRFW_OK);
+        assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
         /* holding at 0 .. 20 A and steps between them: no failure at any time */
         const float v[5] = {0.0f, 0.5f, 2.0f * r[j] / 0.1f, 0.3f, 0.0f};
         for (int s = 0; s < 5; s++) {
@@ -177,7 +184,7 @@ static void test_elecmon_open_load(void **state)
     int n;
     (void)state;
     plant_init(&p, 1.0e6f);  /* an open circuit */
-    assert_int_equal(egrfw_elecmon_init(&m, &c, TS), EGRFW_OK);
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
     n = ticks_to(&m, &p, 1.0f, &m.open.result, 400);  /* 1 V would drive 10 A */
     assert_true(n > 0 && n <= 60);  /* the model reaches 3 A, then the 2 ms debounce */
     assert_int_equal(egrfw_elecmon_open(&m), EGRFW_TEST_FAIL);
@@ -192,11 +199,11 @@ static void test_elecmon_open_load_while_moving(void **state)
     plant_t p;
     (void)state;
     plant_init(&p, 1.0e6f);
-    assert_int_equal(egrfw_elecmon_init(&m, &c, TS), EGRFW_OK);
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
     p.o.i_ref_A = 20.0f;
     for (int k = 0; k < 199; k++) {
         plant_step(&p, 12.0f);  /* the current loop saturated */
-        egrfw_elecmon_step(&m, &p.o, 0u);
+        tick1(&m, &p.o, 0u);
     }
     assert_int_not_equal(m.open_sat.result, EGRFW_TEST_FAIL);
     run(&m, &p, 12.0f, 0u, 2);
@@ -226,7 +233,7 @@ static void test_elecmon_short(void **state)
     int n;
     (void)state;
     plant_init(&p, 0.01f);  /* the winding shorted: a tenth of its resistance */
-    assert_int_equal(egrfw_elecmon_init(&m, &c, TS), EGRFW_OK);
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
     /* 50 A flow where 5 A should; the shorted winding's own time constant is 10 ms, so the
      * current passes 30.5 A (3 x (the model's + a creeping valve's emf_band / R) + band)
      * after 9.4 ms, then 2 ms debounce */
@@ -244,7 +251,7 @@ static void test_elecmon_sensor_offset_still_and_off(void **state)
     int n;
     (void)state;
     plant_init(&p, 0.1f);
-    assert_int_equal(egrfw_elecmon_init(&m, &c, TS), EGRFW_OK);
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
     run(&m, &p, 0.3f, 1u, 400);
     p.offset = 2.0f;  /* 5 A read where 3 A flows: a resistance 40 % low would read the same */
     run(&m, &p, 0.3f, 1u, 400);
@@ -298,13 +305,13 @@ static void test_elecmon_frozen_reading(void **state)
     int k;
     (void)state;
     plant_init(&p, 0.1f);
-    assert_int_equal(egrfw_elecmon_init(&m, &c, TS), EGRFW_OK);
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
     run(&m, &p, 0.5f, 0u, 100);
     /* the sensor sticks at 0 A while the current loop winds the voltage up, valve moving */
     for (k = 1; k <= 40; k++) {
         p.o.v_applied_V = 0.5f + 0.05f * (float)k;
         p.o.i_meas_A = 0.0f;
-        egrfw_elecmon_step(&m, &p.o, 0u);
+        tick1(&m, &p.o, 0u);
         if (m.sensor.result == EGRFW_TEST_FAIL) {
             break;
         }
@@ -315,7 +322,7 @@ static void test_elecmon_frozen_reading(void **state)
     for (k = 0; k < 300; k++) {
         p.o.v_applied_V = 0.5f;
         p.o.i_meas_A = 5.0f;
-        egrfw_elecmon_step(&m, &p.o, 0u);
+        tick1(&m, &p.o, 0u);
     }
     assert_int_not_equal(m.sensor.result, EGRFW_TEST_FAIL);
     assert_true(m.frozen >= 299u);  /* the first reading has none to match */
@@ -328,17 +335,17 @@ static void test_elecmon_overcurrent(void **state)
     plant_t p;
     (void)state;
     plant_init(&p, 0.1f);
-    assert_int_equal(egrfw_elecmon_init(&m, &c, TS), EGRFW_OK);
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
     p.noise = 0.0f;
     for (int k = 0; k < 9; k++) {
         p.o.i_meas_A = 31.0f;
-        egrfw_elecmon_step(&m, &p.o, 0u);
+        tick1(&m, &p.o, 0u);
     }
     assert_int_not_equal(m.oc.result, EGRFW_TEST_FAIL);  /* a 0.45 ms transient */
-    egrfw_elecmon_step(&m, &p.o, 0u);
+    tick1(&m, &p.o, 0u);
     assert_int_equal(m.oc.result, EGRFW_TEST_FAIL);
     p.o.i_meas_A = -3.0e38f;  /* finite, wild */
-    egrfw_elecmon_step(&m, &p.o, 1u);
+    tick1(&m, &p.o, 1u);
     assert_true(isfinite(m.i_filt_A) && isfinite(m.r_filt_A) && isfinite(m.emf_V) && isfinite(m.i_model_A));
 }
 
@@ -351,20 +358,20 @@ static void test_elecmon_nonfinite_tick_is_skipped(void **state)
     (void)state;
     memset(&m, 0, sizeof(m));  /* padding too: compared byte by byte */
     plant_init(&p, 0.1f);
-    assert_int_equal(egrfw_elecmon_init(&m, &c, TS), EGRFW_OK);
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
     run(&m, &p, 0.5f, 1u, 50);
     before = m;
     p.o.i_meas_A = (float)NAN;
-    egrfw_elecmon_step(&m, &p.o, 1u);
+    tick1(&m, &p.o, 1u);
     p.o.i_meas_A = 1.0f;
     p.o.v_applied_V = (float)INFINITY;
-    egrfw_elecmon_step(&m, &p.o, 1u);
+    tick1(&m, &p.o, 1u);
     p.o.v_applied_V = 1.0f;
     p.o.vbat_V = (float)NAN;
-    egrfw_elecmon_step(&m, &p.o, 1u);
+    tick1(&m, &p.o, 1u);
     p.o.vbat_V = 12.0f;
     p.o.i_ref_A = (float)NAN;
-    egrfw_elecmon_step(&m, &p.o, 1u);
+    tick1(&m, &p.o, 1u);
     assert_memory_equal(&m, &before, sizeof(m));
 }
 
@@ -376,13 +383,13 @@ static void test_elecmon_emf_observer(void **state)
     float s;
     (void)state;
     plant_init(&p, 0.1f);
-    assert_int_equal(egrfw_elecmon_init(&m, &c, TS), EGRFW_OK);
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
     /* a valve running at 8 V of back-EMF, 2 A: v = 8 + 0.2 */
     p.noise = 0.0f;
     for (int k = 0; k < 200; k++) {
         p.o.v_applied_V = 8.2f;
         p.o.i_meas_A = 2.0f;
-        egrfw_elecmon_step(&m, &p.o, 0u);
+        tick1(&m, &p.o, 0u);
     }
     ASSERT_NEAR(m.emf_V, 8.0f, 0.01f);
     ASSERT_NEAR(m.emf_lo_V, 8.0f - c.rl_tol * 0.2f - 0.5f, 0.01f);
@@ -393,12 +400,12 @@ static void test_elecmon_emf_observer(void **state)
     for (int k = 0; k < 200; k++) {
         p.o.v_applied_V = -8.2f;
         p.o.i_meas_A = -2.0f;
-        egrfw_elecmon_step(&m, &p.o, 0u);
+        tick1(&m, &p.o, 0u);
     }
     ASSERT_NEAR(m.emf_lo_V, 8.0f - c.rl_tol * 0.2f - 0.5f, 0.01f);
     /* bridge off: nothing observed */
     p.o.bridge_on = 0u;
-    egrfw_elecmon_step(&m, &p.o, 0u);
+    tick1(&m, &p.o, 0u);
     ASSERT_NEAR(m.emf_lo_V, 0.0f, 0.0f);
     ASSERT_NEAR(m.emf_V, 0.0f, 0.0f);
 }

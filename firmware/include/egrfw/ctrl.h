@@ -8,9 +8,12 @@
  *      position only at the task rate,
  *   2. range-checks the inputs (finite, within i_range_A / vbat_range_V): a tick with
  *      an implausible input, or a non-finite state, has the bridge off,
- *   3. runs the supervisor (egrfw_diag): its every-tick part here, its position part
- *      in tick diag_phase of the pos_divider-tick frame (not the position task's tick),
- *      on the position read at the frame's start,
+ *   3. runs the supervisor (egrfw_diag): its every-tick part, and its frame parts one a
+ *      tick from tick diag_phase of the pos_divider-tick frame on (sensors, end stops and
+ *      performance on the position read at the frame's start, then supply, thermal
+ *      models, the electrical step), wrapping round the frame past the position task's
+ *      tick (the default frame: ticks 5 to 9 and 1); all in tick diag_phase when the frame
+ *      has no more ticks than parts,
  *   4. applies its reaction: OFF (and MODE_OFF): bridge off, loops reset (what the
  *      controllers learned stays); SUSPEND: bridge off, every loop frozen, on resume the
  *      current loop and precision's move start afresh; RETRY: the freeing retry's current
@@ -107,6 +110,7 @@ typedef struct {
     egrfw_precision_t prec;
     egrfw_etb_pid_t etb;
     float pct_per_count;          /* %: ADC scaling, from init */
+    float pulse_L_per_ts;         /* H/s: precision's L / fast_ts (its pulse limit), from init */
     float pos_pct;                /* %: measured position at the last position-task tick */
     float setpoint_pct;           /* %: active (clamped) setpoint */
     float i_ref_ext_A;            /* A: external current reference (mode CURRENT) */
@@ -124,6 +128,8 @@ typedef struct {
     uint8_t suspended;            /* 1: control suspended (supply), loops frozen */
     uint8_t stop;                 /* EGRFW_STOP_*: end-stop handling of the last position task */
     uint8_t sp_invalid;           /* 1: the last setpoint received was not finite (until a valid one comes) */
+    uint8_t guard_bad;            /* 1: the output guard found a non-finite state or duty in the last tick */
+    uint8_t loops_fresh;          /* 1: the loops are as reset (nothing ran since) */
     egrfw_telemetry_t tlm;        /* published at the end of every step */
 } egrfw_ctrl_t;
 

@@ -1,10 +1,16 @@
 /* egrfw/diag.h - the supervisor: monitors, DTC memory and fault reactions, one step per
  * 20 kHz tick on the controller's observation (egrfw_diag_obs_t).
  *
- * Every tick: the non-finite check, the electrical monitor, the current's I2t sum.
- * On position ticks (o->pos_fresh): supply, thermal derating, position sensor, end
- * stops, then the performance monitors (deviation, jam with its freeing retry,
- * sticking, the setpoint input) and the cleaning routine.
+ * Every tick: the non-finite check, the electrical monitor's over-current trip and sums,
+ * the current's I2t sum, and the reporting of what changed (one DTC a tick into the DTC
+ * memory; the reaction when one of its inputs changed).
+ * Once per position frame each, in the ticks the controller names in o->parts
+ * (EGRFW_DIAG_PART_*, its frame schedule): the electrical monitor's model and tests on the
+ * frame's means; the supply and the setpoint input; the thermal models (derating); the
+ * position sensor (on the frame's position read, whose observation the next parts judge);
+ * the end stops; the performance monitors (deviation, jam with its freeing retry,
+ * sticking) and the cleaning routine. A part's results reach the DTC memory and the
+ * reaction from the next tick on.
  * Enable conditions and dependencies: the performance monitors run only with the supply
  * at or above perf_min_V, a position controller driving the bridge, outside the
  * suppression after power-up and after a low supply, and while no sensor or circuit
@@ -63,13 +69,15 @@ typedef struct {
     uint8_t clean_active;        /* 1: the cleaning routine owns the setpoint */
 } egrfw_diag_out_t;
 
-/* The position part's observation, taken in its first part (the performance monitors judge it in the second). */
+/* The frame's observation, taken in the sensors part (the end stops and the performance
+ * monitors judge it in theirs). */
 typedef struct {
-    egrfw_diag_obs_t o;          /* the observation of the position tick */
+    egrfw_diag_obs_t o;          /* the observation of the sensors part's tick */
     float i_A;                   /* its current, 0 when not finite, A */
-    float i_lim_A;               /* the derating limit after the thermal step, A */
+    float i_lim_A;               /* the derating limit then, A */
     uint8_t perf;                /* 1: the performance monitors judge */
     uint8_t into_stop;           /* 1: the current pushes into the stop the valve is at */
+    uint8_t pos_ok;              /* 1: no position-sensor DTC failed (before the sensors part) */
 } egrfw_diag_frame_t;
 
 typedef struct {
@@ -90,7 +98,7 @@ typedef struct {
     egrfw_diag_out_t out;        /* the reaction of the last step */
     float i_max_A;               /* the controller's current limit, A */
     float ts_s;                  /* tick period, s */
-    float i2_sum_A2;             /* sum of the squared current since the last position tick, A^2 */
+    float i2_sum_A2;             /* sum of the squared current since the last inputs part, A^2 */
     uint32_t tick;               /* ticks since the last reset */
     uint32_t latched;            /* bit per DTC: its reaction holds until the next operation cycle */
     uint32_t fail_now;           /* bit per DTC: its monitor's qualified result is failed */
@@ -99,14 +107,15 @@ typedef struct {
     uint32_t pass_rep;           /* pass_now as last reported */
     uint32_t confirmed;          /* bit per DTC: its memory entry is confirmed (CDTC), kept where the memory changes */
     uint16_t i2_n;               /* ticks in i2_sum_A2 */
+    uint8_t frame_n;             /* ticks per position frame (pos_ts / ts) */
     egrfw_diag_frame_t frame;    /* the position part's observation */
-    uint8_t react_due;           /* 1: the reaction is to be worked out afresh (a reset or a clear) */
+    uint8_t react_due;           /* 1: the reaction is to be worked out afresh (an input of it changed, a reset, a clear) */
 } egrfw_diag_t;
 
 /* Fills cfg with the defaults for the default valve (20 kHz tick, 2 kHz position task). */
 void egrfw_diag_cfg_default(egrfw_diag_cfg_t *cfg);
 /* i_max_A: the controller's current limit (<= 1e3, >= the derating floors); ts_s: the tick
- * period; pos_ts_s: the position task's. Returns EGRFW_OK or 1 + offsetof(egrfw_diag_cfg_t,
+ * period; pos_ts_s: the position task's, 1 to 255 ticks (else fails as winding.tau_s). Returns EGRFW_OK or 1 + offsetof(egrfw_diag_cfg_t,
  * first bad field); a bad argument names the field it fails against.
  * The DTC memory starts cleared, the learned values at nominal. */
 int32_t egrfw_diag_init(egrfw_diag_t *d, const egrfw_diag_cfg_t *cfg, float i_max_A, float ts_s, float pos_ts_s);

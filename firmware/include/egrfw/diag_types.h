@@ -26,6 +26,16 @@
 #define EGRFW_REACT_SUSPEND 3
 #define EGRFW_REACT_OFF 4
 
+/* The supervisor's parts that run once per position frame (egrfw_diag_obs_t.parts), each in
+ * the tick its controller schedules; several in one tick run in this order. */
+#define EGRFW_DIAG_PART_ELEC 1u      /* the electrical monitor's step on the frame's means */
+#define EGRFW_DIAG_PART_SUPPLY 2u    /* supply voltage, setpoint input */
+#define EGRFW_DIAG_PART_THERMAL 4u   /* thermal models (derating) on the mean I2 since the last */
+#define EGRFW_DIAG_PART_SENSORS 8u   /* position sensor; takes the frame's observation */
+#define EGRFW_DIAG_PART_STOPS 16u    /* end-stop learning on that observation */
+#define EGRFW_DIAG_PART_PERF 32u     /* performance monitors on that observation, cleaning routine */
+#define EGRFW_DIAG_PARTS 63u         /* all of them */
+
 /* What the controller measured and commanded in one 20 kHz tick (the supervisor's input). */
 typedef struct {
     float i_meas_A;              /* measured motor current of this tick, A */
@@ -35,9 +45,8 @@ typedef struct {
     float setpoint_pct;          /* active setpoint, % */
     float pos_pct;               /* measured position of the last position-task read, % */
     float spring_A;              /* spring current at this position as the calibration has it (NaN: unknown), A */
-    uint16_t pos_adc;            /* raw position ADC counts of this tick (read when pos_fresh) */
-    uint8_t pos_fresh;           /* 1: the position was read in this tick (position task, 2 kHz) */
-    uint8_t pos_stage;           /* 0: the position part runs whole when pos_fresh; 1: its sensor part (with pos_fresh), 2: its performance part (the next tick) */
+    uint16_t pos_adc;            /* raw position ADC counts of the frame's position read */
+    uint8_t parts;               /* EGRFW_DIAG_PART_* bits: the supervisor's frame parts that run in this tick */
     uint8_t bridge_on;           /* 1: the bridge was enabled over the period that ends now */
     uint8_t active;              /* 1: a position controller drives the output (not OFF, not CURRENT mode) */
     uint8_t nonfinite;           /* 1: an input or the controller's state was not finite in this tick */

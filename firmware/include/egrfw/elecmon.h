@@ -1,13 +1,20 @@
-/* egrfw/elecmon.h - current sensor and motor circuit monitor, every tick (20 kHz).
+/* egrfw/elecmon.h - current sensor and motor circuit monitor.
  *
+ * Two rates: every tick (20 kHz) egrfw_elecmon_sample trips on over-current, watches for a
+ * stuck reading and adds the current, the applied voltage and the supply into sums; every
+ * n-th tick (the step, n from init: the position frame, 2 kHz) egrfw_elecmon_step runs the
+ * model and the tests on the step's means, each test's debouncer counting the step's n
+ * ticks (the debounce times stay in ticks). With n = 1 the two run every tick.
  * The measured current is checked against the armature's electrical model
  * L di/dt = v - R i - e (v = duty * vbat of the last period, e the back-EMF):
  *  - while the valve is still (e = 0; the position monitor says so) the model current
- *    i_model (backward Euler with the nominal R, L) must match the measured one within
+ *    i_model (backward Euler over the step with the nominal R, L) must match the measured mean within
  *    band_A + (R, L tolerance) |i_model|: too little -> open load, far too much -> short,
  *    the wrong sign, or a reading where the model expects none -> current sensor;
  *  - while it moves, an open circuit shows as a saturated duty with no current;
  *  - with the bridge off (and the valve still) no current can flow: a reading is an offset;
+ *  - a step in which the bridge switched judges nothing (the model restarts from the
+ *    measurement), nor does one with a non-finite tick;
  *  - a reading that stays bit-identical while the applied voltage changes is a stuck
  *    sensor (a live shunt amplifier always shows noise and ripple);
  *  - |current| above oc_A with the bridge on trips (software over-current).
@@ -51,15 +58,21 @@ typedef struct {
     egrfw_debounce_t shrt;       /* short */
     egrfw_debounce_t sensor;     /* current sensor */
     egrfw_debounce_t oc;         /* over-current */
-    float ts_s;                  /* tick period, s */
-    float a;                     /* model: 1 / (1 + ts R / L) */
-    float b;                     /* model: ts / L, A per V and tick */
+    float step_s;                /* the step's period, n ticks, s */
+    float inv_n;                 /* 1 / n */
+    float filt;                  /* low-pass coefficient per step: 1 - (1 - cfg filt)^n */
+    float a;                     /* model: 1 / (1 + step R / L) */
+    float b;                     /* model: step / L, A per V and step */
     float emf_band_A;            /* emf_band_V / R, A */
     float tol_ratio;             /* rl_tol / (1 - rl_tol) */
     float i_model_A;             /* model current of a still valve, A */
     float i_filt_A;              /* low-passed measured current, A */
     float r_filt_A;              /* low-passed residual, measured - model, A */
     float i_prev_A;              /* last measured current, A */
+    float i_step_A;              /* the last measured current at the last step, A */
+    float sum_i_A;               /* the step's sums so far: measured current, A */
+    float sum_v_V;               /* ... applied voltage, V */
+    float sum_vbat_V;            /* ... supply, V */
     float v_prev_V;              /* last applied voltage, V */
     float frozen_V;              /* applied-voltage travel over the run of identical readings, V */
     float emf_V;                 /* observed back-EMF, low-passed, V */
@@ -67,13 +80,24 @@ typedef struct {
     float emf_lo_Vs;             /* emf_lo_V integrated since the last egrfw_elecmon_take_emf, V s */
     uint16_t frozen;             /* bit-identical readings in a row */
     uint16_t off;                /* ticks with the bridge off (saturating) */
+    uint16_t count;              /* ticks in the step's sums */
+    uint16_t on_n;               /* ... with the bridge on */
+    uint8_t n;                   /* ticks per step */
+    uint8_t frozen_w;            /* a frozen step's weight in the sensor debouncer: 25 per tick, at most 255 */
+    uint8_t frozen_seen;         /* 1: the reading was stuck in a tick of the step */
+    uint8_t skip;                /* 1: a tick of the step was not finite */
     uint8_t started;             /* 0 until the first finite sample */
+    uint8_t stepped;             /* 0 until the first complete step */
 } egrfw_elecmon_t;
 
-/* ts_s: tick period, s (> 0). */
-int32_t egrfw_elecmon_init(egrfw_elecmon_t *m, const egrfw_elecmon_cfg_t *cfg, float ts_s);
+/* ts_s: tick period, s (> 0, within L / R: fails as l_H); n: ticks per step (>= 1: 0 fails as filt). */
+int32_t egrfw_elecmon_init(egrfw_elecmon_t *m, const egrfw_elecmon_cfg_t *cfg, float ts_s, uint8_t n);
 void egrfw_elecmon_reset(egrfw_elecmon_t *m);
-/* still: the valve has not moved for a while (no back-EMF). */
+/* Every tick: the over-current trip, the stuck-reading watch, the step's sums. */
+void egrfw_elecmon_sample(egrfw_elecmon_t *m, const egrfw_diag_obs_t *o);
+/* Every n-th tick, after its sample: the model and the tests on the last n ticks' means
+ * (a step with fewer, or with a non-finite tick, judges nothing); the sums start over.
+ * still: the valve has not moved for a while (no back-EMF); o: the i_ref_A of the tick. */
 void egrfw_elecmon_step(egrfw_elecmon_t *m, const egrfw_diag_obs_t *o, uint8_t still);
 /* Returns the EMF lower-bound integral since the last call and restarts it, V s. */
 float egrfw_elecmon_take_emf(egrfw_elecmon_t *m);
