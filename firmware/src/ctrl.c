@@ -325,14 +325,15 @@ static uint8_t egrfw_ctrl_state_bad(const egrfw_ctrl_t *c)
 }
 
 /* The supervisor's frame parts (egrfw_diag_obs_t.parts), one a tick in this order from the
- * frame's diag_phase tick on, wrapping round the frame past the position task's tick (the
- * sensors, end stops and performance on the frame's position read, then the supply, the
- * thermal models and the electrical step: ticks 5, 6, 7, 8, 9 and 1 of the default frame),
- * so that no tick carries two of them or one and the position task; all in the diag_phase
- * tick when the frame is too short for that. One more part: one more row. */
+ * frame's diag_phase tick on, wrapping round the frame past the position task's tick: the
+ * inputs (the frame's observation, at diag_phase), the position sensor, the end stops, the
+ * performance monitors, a free tick, the electrical step (ticks 5, 6, 7, 8, 1 of the
+ * default frame, 9 free). No tick carries two parts, or a part and the position task, or
+ * the position task and the reporting of a part's results; all in the diag_phase tick when
+ * the frame is too short for that. One more part: one more row (0: a free tick). */
 static const uint8_t egrfw_ctrl_diag_parts[] = {
-    EGRFW_DIAG_PART_SENSORS, EGRFW_DIAG_PART_STOPS,   EGRFW_DIAG_PART_PERF,
-    EGRFW_DIAG_PART_SUPPLY,  EGRFW_DIAG_PART_THERMAL, EGRFW_DIAG_PART_ELEC,
+    EGRFW_DIAG_PART_INPUTS, EGRFW_DIAG_PART_SENSORS, EGRFW_DIAG_PART_STOPS,
+    EGRFW_DIAG_PART_PERF,   0u,                      EGRFW_DIAG_PART_ELEC,
 };
 #define EGRFW_CTRL_DIAG_NPARTS ((uint8_t)EGRFW_NROWS(egrfw_ctrl_diag_parts))
 

@@ -6,7 +6,7 @@
     .adc_at_0pct = 12u,
     .adc_at_100pct = 1012u,
     .pos_divider = 10u,
-    .diag_phase = 5u,           /* the supervisor's sensors part half a frame after the position task (its parts: ticks 5 to 9 and 1) */
+    .diag_phase = 5u,           /* the supervisor's first frame part half a frame after the position task (its parts: ticks 5 to 8 and 1) */
     .setpoint_min_pct = 0.0f,
     .setpoint_max_pct = 100.0f,
     .i_range_A = 100.0f,        /* the current sensor's range */

@@ -132,6 +132,7 @@ void egrfw_diag_reset(egrfw_diag_t *d)
     egrfw_debounce_reset(&d->setpoint);
     d->fail_now = 0u;
     d->pass_now = 0u;
+    d->tick_results = 0u;
     d->fail_rep = 0u;
     d->pass_rep = 0u;
     d->out.i_lim_A = d->i_max_A;
@@ -172,11 +173,16 @@ static void egrfw_diag_put(egrfw_diag_t *d, uint32_t mask, uint32_t fails, uint3
 /* the DTCs judged every tick: the over-current trip, the non-finite guard */
 #define EGRFW_DIAG_TICK (EGRFW_DIAG_BIT(EGRFW_DTC_OVERCURRENT) | EGRFW_DIAG_BIT(EGRFW_DTC_INTERNAL))
 
+/* (when either result changed: the usual tick compares one byte) */
 static void egrfw_diag_results_tick(egrfw_diag_t *d)
 {
     const uint8_t oc = d->elec.oc.result, internal = d->internal.result;
-    egrfw_diag_put(d, EGRFW_DIAG_TICK, EGRFW_DIAG_FAILS(oc, OVERCURRENT) | EGRFW_DIAG_FAILS(internal, INTERNAL),
-                   EGRFW_DIAG_PASSES(oc, OVERCURRENT) | EGRFW_DIAG_PASSES(internal, INTERNAL));
+    const uint8_t now = (uint8_t)(oc | (internal << 2));
+    if (now != d->tick_results) {
+        d->tick_results = now;
+        egrfw_diag_put(d, EGRFW_DIAG_TICK, EGRFW_DIAG_FAILS(oc, OVERCURRENT) | EGRFW_DIAG_FAILS(internal, INTERNAL),
+                       EGRFW_DIAG_PASSES(oc, OVERCURRENT) | EGRFW_DIAG_PASSES(internal, INTERNAL));
+    }
 }
 
 /* ... the electrical monitor's step */
@@ -194,27 +200,23 @@ static void egrfw_diag_results_elec(egrfw_diag_t *d)
                        EGRFW_DIAG_PASSES(sensor, CUR_SENSOR));
 }
 
-/* ... the supply part: supply voltage, setpoint input */
-#define EGRFW_DIAG_SUPPLY                                                                           \
-    (EGRFW_DIAG_BIT(EGRFW_DTC_VBAT_LOW) | EGRFW_DIAG_BIT(EGRFW_DTC_VBAT_HIGH) | EGRFW_DIAG_BIT(EGRFW_DTC_SETPOINT))
+/* ... the inputs part: supply, setpoint input, thermal models */
+#define EGRFW_DIAG_INPUTS                                                                           \
+    (EGRFW_DIAG_BIT(EGRFW_DTC_VBAT_LOW) | EGRFW_DIAG_BIT(EGRFW_DTC_VBAT_HIGH) |                      \
+     EGRFW_DIAG_BIT(EGRFW_DTC_WINDING_HOT) | EGRFW_DIAG_BIT(EGRFW_DTC_BRIDGE_HOT) |                  \
+     EGRFW_DIAG_BIT(EGRFW_DTC_SETPOINT))
 
-static void egrfw_diag_results_supply(egrfw_diag_t *d)
+static void egrfw_diag_results_inputs(egrfw_diag_t *d)
 {
-    const uint8_t vlo = d->supply.low.result, vhi = d->supply.high.result, sp = d->setpoint.result;
-    egrfw_diag_put(d, EGRFW_DIAG_SUPPLY,
-                   EGRFW_DIAG_FAILS(vlo, VBAT_LOW) | EGRFW_DIAG_FAILS(vhi, VBAT_HIGH) | EGRFW_DIAG_FAILS(sp, SETPOINT),
+    const uint8_t vlo = d->supply.low.result, vhi = d->supply.high.result;
+    const uint8_t wh = d->winding.result, bh = d->bridge.result, sp = d->setpoint.result;
+    egrfw_diag_put(d, EGRFW_DIAG_INPUTS,
+                   EGRFW_DIAG_FAILS(vlo, VBAT_LOW) | EGRFW_DIAG_FAILS(vhi, VBAT_HIGH) |
+                       EGRFW_DIAG_FAILS(wh, WINDING_HOT) | EGRFW_DIAG_FAILS(bh, BRIDGE_HOT) |
+                       EGRFW_DIAG_FAILS(sp, SETPOINT),
                    EGRFW_DIAG_PASSES(vlo, VBAT_LOW) | EGRFW_DIAG_PASSES(vhi, VBAT_HIGH) |
+                       EGRFW_DIAG_PASSES(wh, WINDING_HOT) | EGRFW_DIAG_PASSES(bh, BRIDGE_HOT) |
                        EGRFW_DIAG_PASSES(sp, SETPOINT));
-}
-
-/* ... the thermal part */
-#define EGRFW_DIAG_THERMAL (EGRFW_DIAG_BIT(EGRFW_DTC_WINDING_HOT) | EGRFW_DIAG_BIT(EGRFW_DTC_BRIDGE_HOT))
-
-static void egrfw_diag_results_thermal(egrfw_diag_t *d)
-{
-    const uint8_t wh = d->winding.result, bh = d->bridge.result;
-    egrfw_diag_put(d, EGRFW_DIAG_THERMAL, EGRFW_DIAG_FAILS(wh, WINDING_HOT) | EGRFW_DIAG_FAILS(bh, BRIDGE_HOT),
-                   EGRFW_DIAG_PASSES(wh, WINDING_HOT) | EGRFW_DIAG_PASSES(bh, BRIDGE_HOT));
 }
 
 /* ... the sensors part: the position sensor */
@@ -259,11 +261,11 @@ static void egrfw_diag_results_perf(egrfw_diag_t *d)
 
 /* every DTC in exactly one group (C99 has no static_assert) */
 #define EGRFW_DIAG_GROUPS_OR                                                                        \
-    (EGRFW_DIAG_TICK | EGRFW_DIAG_ELEC | EGRFW_DIAG_SUPPLY | EGRFW_DIAG_THERMAL | EGRFW_DIAG_POS_SENSOR |        \
-     EGRFW_DIAG_STOPS | EGRFW_DIAG_PERF)
+    (EGRFW_DIAG_TICK | EGRFW_DIAG_ELEC | EGRFW_DIAG_INPUTS | EGRFW_DIAG_POS_SENSOR | EGRFW_DIAG_STOPS |        \
+     EGRFW_DIAG_PERF)
 #define EGRFW_DIAG_GROUPS_SUM                                                                       \
-    (EGRFW_DIAG_TICK + EGRFW_DIAG_ELEC + EGRFW_DIAG_SUPPLY + EGRFW_DIAG_THERMAL + EGRFW_DIAG_POS_SENSOR +        \
-     EGRFW_DIAG_STOPS + EGRFW_DIAG_PERF)
+    (EGRFW_DIAG_TICK + EGRFW_DIAG_ELEC + EGRFW_DIAG_INPUTS + EGRFW_DIAG_POS_SENSOR + EGRFW_DIAG_STOPS +        \
+     EGRFW_DIAG_PERF)
 typedef char egrfw_diag_groups_cover[(EGRFW_DIAG_GROUPS_OR == EGRFW_DIAG_BIT(EGRFW_DTC_COUNT) - 1u &&
                                       EGRFW_DIAG_GROUPS_SUM == EGRFW_DIAG_BIT(EGRFW_DTC_COUNT) - 1u)
                                          ? 1
@@ -338,49 +340,44 @@ static void egrfw_diag_elec(egrfw_diag_t *d, const egrfw_diag_obs_t *o)
     egrfw_diag_results_elec(d);
 }
 
-/* the supply part: supply voltage, the setpoint input (its flag holds until a valid setpoint
- * comes: one sample stands for the frame's ticks); a change of the suspension is the reaction's */
-static void egrfw_diag_supply(egrfw_diag_t *d, const egrfw_diag_obs_t *o)
+/* the inputs part: supply, the setpoint input (its flag holds until a valid setpoint comes:
+ * one sample stands for the frame's ticks), both thermal models on the mean I2 since the
+ * last, then the frame's observation for the parts that follow (a change of the suspension
+ * or of the derating limit is the reaction's, in this tick) */
+static void egrfw_diag_inputs(egrfw_diag_t *d, const egrfw_diag_obs_t *o)
 {
-    const uint8_t suspend = d->supply.suspend;
-    egrfw_supplymon_step(&d->supply, o->vbat_V);
-    (void)egrfw_debounce_step_n(&d->setpoint, o->setpoint_invalid ? EGRFW_TEST_FAIL : EGRFW_TEST_PASS, d->frame_n);
-    egrfw_diag_results_supply(d);
-    d->react_due |= (uint8_t)(d->supply.suspend != suspend);
-}
-
-/* the thermal part: both models on the mean I2 since the last; a change of the derating
- * limit is the reaction's */
-static void egrfw_diag_thermal(egrfw_diag_t *d)
-{
+    egrfw_diag_frame_t *f = &d->frame;
     const float i2 = (d->i2_n > 0u) ? d->i2_sum_A2 / (float)d->i2_n : 0.0f;
     const float lim = egrfw_minf(d->winding.i_lim_A, d->bridge.i_lim_A);
+    const uint8_t suspend = d->supply.suspend;
+    const float i = egrfw_isfinite(o->i_meas_A) ? o->i_meas_A : 0.0f;
+    const uint8_t circuit = (uint8_t)((d->fail_now & EGRFW_DIAG_CIRCUIT) != 0u);
+    egrfw_supplymon_step(&d->supply, o->vbat_V);
+    (void)egrfw_debounce_step_n(&d->setpoint, o->setpoint_invalid ? EGRFW_TEST_FAIL : EGRFW_TEST_PASS, d->frame_n);
     (void)egrfw_thermal_step(&d->winding, i2, d->i_max_A);
     (void)egrfw_thermal_step(&d->bridge, i2, d->i_max_A);
     d->i2_sum_A2 = 0.0f;
     d->i2_n = 0u;
-    egrfw_diag_results_thermal(d);
-    d->react_due |= (uint8_t)(egrfw_minf(d->winding.i_lim_A, d->bridge.i_lim_A) != lim);
-}
-
-/* the sensors part: the frame's observation, the position sensor */
-static void egrfw_diag_sensors(egrfw_diag_t *d, const egrfw_diag_obs_t *o)
-{
-    egrfw_diag_frame_t *f = &d->frame;
-    const float i = egrfw_isfinite(o->i_meas_A) ? o->i_meas_A : 0.0f;
-    const uint8_t circuit = (uint8_t)((d->fail_now & EGRFW_DIAG_CIRCUIT) != 0u);
+    egrfw_diag_results_inputs(d);
     f->o = *o;
     f->i_A = i;
     f->i_lim_A = egrfw_minf(d->winding.i_lim_A, d->bridge.i_lim_A);
     f->perf = egrfw_diag_perf(d, o, circuit);
     f->into_stop = (uint8_t)((i > 0.0f && d->stop.at_open) || (i < 0.0f && d->stop.at_closed));
     f->pos_ok = (uint8_t)((d->fail_now & EGRFW_DIAG_POS_SENSOR) == 0u);
-    egrfw_posmon_step(&d->pos, o->pos_adc, egrfw_elecmon_take_emf(&d->elec), egrfw_absf(i),
-                      (uint8_t)(o->bridge_on && !d->supply.suspend && !circuit));
+    f->pos_on = (uint8_t)(o->bridge_on && !d->supply.suspend && !circuit);
+    d->react_due |= (uint8_t)(d->supply.suspend != suspend || f->i_lim_A != lim);
+}
+
+/* the sensors part on the frame's observation: the position sensor */
+static void egrfw_diag_sensors(egrfw_diag_t *d)
+{
+    const egrfw_diag_frame_t *f = &d->frame;
+    egrfw_posmon_step(&d->pos, f->o.pos_adc, egrfw_elecmon_take_emf(&d->elec), egrfw_absf(f->i_A), f->pos_on);
     egrfw_diag_results_sensors(d);
 }
 
-/* the end-stop part on the sensors part's observation */
+/* the end-stop part on the frame's observation */
 static void egrfw_diag_stops(egrfw_diag_t *d)
 {
     const egrfw_diag_frame_t *f = &d->frame;
@@ -388,8 +385,8 @@ static void egrfw_diag_stops(egrfw_diag_t *d)
     egrfw_diag_results_stops(d);
 }
 
-/* the performance part on the sensors part's observation, then the cleaning routine; the
- * freeing retry is the reaction's while it runs and when it ends */
+/* the performance part on the frame's observation, then the cleaning routine; the freeing
+ * retry is the reaction's while it runs and when it ends */
 static void egrfw_diag_perf_part(egrfw_diag_t *d, float spring_A)
 {
     const egrfw_diag_frame_t *f = &d->frame;
@@ -415,14 +412,11 @@ static void egrfw_diag_parts(egrfw_diag_t *d, const egrfw_diag_obs_t *o)
     if ((p & EGRFW_DIAG_PART_ELEC) != 0u) {
         egrfw_diag_elec(d, o);
     }
-    if ((p & EGRFW_DIAG_PART_SUPPLY) != 0u) {
-        egrfw_diag_supply(d, o);
-    }
-    if ((p & EGRFW_DIAG_PART_THERMAL) != 0u) {
-        egrfw_diag_thermal(d);
+    if ((p & EGRFW_DIAG_PART_INPUTS) != 0u) {
+        egrfw_diag_inputs(d, o);
     }
     if ((p & EGRFW_DIAG_PART_SENSORS) != 0u) {
-        egrfw_diag_sensors(d, o);
+        egrfw_diag_sensors(d);
     }
     if ((p & EGRFW_DIAG_PART_STOPS) != 0u) {
         egrfw_diag_stops(d);
@@ -459,14 +453,18 @@ static void egrfw_diag_react(egrfw_diag_t *d)
 }
 
 /* The tick: first what must run every tick (the non-finite guard, the over-current trip and
- * the electrical sums, the I2 sum), its results and every result not yet reported into the
- * DTC memory and the reaction (which otherwise stands); then the frame's parts of this tick
- * (their results reach the memory and the reaction in the next tick, so that no tick
- * carries a part and the reporting of what it found). */
+ * the electrical sums, the I2 sum) and its results; one result not yet reported into the
+ * DTC memory; the frame's parts of this tick (their results reach the memory from the next
+ * tick on, so that no tick carries a part and the reporting of what it found); the
+ * reaction, when a result was reported or one of its other inputs changed (else it stands). */
 void egrfw_diag_step(egrfw_diag_t *d, const egrfw_diag_obs_t *o)
 {
     d->tick++;
-    (void)egrfw_debounce_step(&d->internal, o->nonfinite ? EGRFW_TEST_FAIL : EGRFW_TEST_PASS);
+    if (o->nonfinite) {
+        (void)egrfw_debounce_step(&d->internal, EGRFW_TEST_FAIL);
+    } else if (!egrfw_debounce_settled(&d->internal)) {
+        (void)egrfw_debounce_step(&d->internal, EGRFW_TEST_PASS);
+    }
     egrfw_elecmon_sample(&d->elec, o);
     if (egrfw_isfinite(o->i_meas_A) && d->i2_n < 0xFFFFu) {
         const float i = egrfw_clampf(o->i_meas_A, -1.0e3f, 1.0e3f);
@@ -474,12 +472,13 @@ void egrfw_diag_step(egrfw_diag_t *d, const egrfw_diag_obs_t *o)
         d->i2_n++;
     }
     egrfw_diag_results_tick(d);
-    if (egrfw_diag_report(d, o) || d->react_due) {
-        d->react_due = 0u;
-        egrfw_diag_react(d);
-    }
+    d->react_due |= egrfw_diag_report(d, o);
     if (o->parts != 0u) {
         egrfw_diag_parts(d, o);
+    }
+    if (d->react_due) {
+        d->react_due = 0u;
+        egrfw_diag_react(d);
     }
 }
 

@@ -327,11 +327,13 @@ void egrfw_elecmon_sample(egrfw_elecmon_t *m, const egrfw_diag_obs_t *o)
     }
     /* the trip judges the drive: with the bridge off there is nothing to trip (a current then
      * is the motor's, braked by its back-EMF) */
-    if (o->bridge_on) {
-        (void)egrfw_debounce_step(&m->oc, (egrfw_absf(i) > c->oc_A) ? EGRFW_TEST_FAIL : EGRFW_TEST_PASS);
+    if (o->bridge_on) {  /* (a sample NONE would leave the trip's debouncer as it is) */
+        if (egrfw_absf(i) > c->oc_A) {
+            (void)egrfw_debounce_step(&m->oc, EGRFW_TEST_FAIL);
+        } else if (!egrfw_debounce_settled(&m->oc)) {
+            (void)egrfw_debounce_step(&m->oc, EGRFW_TEST_PASS);
+        }
         m->on_n = egrfw_sat_inc16(m->on_n);
-    } else {
-        (void)egrfw_debounce_step(&m->oc, EGRFW_TEST_NONE);
     }
     m->frozen_seen |= egrfw_elecmon_frozen(m, i, v);
     /* raw: the step limits the means, so a wild sample cannot make a filter or the model infinite */

@@ -272,6 +272,7 @@ static void test_diag_jam_retry_then_safe_state(void **state)
     assert_int_equal(r.d.out.reaction, EGRFW_REACT_OFF);
     assert_true(k < SECOND / 2);  /* within 500 ms */
     assert_true(retry > 0);
+    rig_tick(&r);  /* a part's result reaches the DTC memory in the next tick */
     assert_true((status(&r, EGRFW_DTC_JAM_CLOSED) & EGRFW_DTC_TF) != 0u);
     assert_true((status(&r, EGRFW_DTC_JAM_OPEN) & EGRFW_DTC_TF) == 0u);
     assert_int_equal(egrfw_dtc_code(EGRFW_DTC_JAM_CLOSED), 0x042E);

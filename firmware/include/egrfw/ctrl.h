@@ -9,11 +9,11 @@
  *   2. range-checks the inputs (finite, within i_range_A / vbat_range_V): a tick with
  *      an implausible input, or a non-finite state, has the bridge off,
  *   3. runs the supervisor (egrfw_diag): its every-tick part, and its frame parts one a
- *      tick from tick diag_phase of the pos_divider-tick frame on (sensors, end stops and
- *      performance on the position read at the frame's start, then supply, thermal
- *      models, the electrical step), wrapping round the frame past the position task's
- *      tick (the default frame: ticks 5 to 9 and 1); all in tick diag_phase when the frame
- *      has no more ticks than parts,
+ *      tick from tick diag_phase of the pos_divider-tick frame on (inputs, which take the
+ *      frame's observation with the position read at the frame's start; position sensor;
+ *      end stops; performance; a free tick; the electrical step), wrapping round the frame
+ *      past the position task's tick (the default frame: ticks 5 to 8 and 1); all in tick
+ *      diag_phase when the frame has no more ticks than that,
  *   4. applies its reaction: OFF (and MODE_OFF): bridge off, loops reset (what the
  *      controllers learned stays); SUSPEND: bridge off, every loop frozen, on resume the
  *      current loop and precision's move start afresh; RETRY: the freeing retry's current

@@ -39,6 +39,13 @@ uint8_t egrfw_debounce_step(egrfw_debounce_t *d, uint8_t sample);
 uint8_t egrfw_debounce_step_n(egrfw_debounce_t *d, uint8_t sample, uint8_t n);
 /* Counter back to 0, the qualified result kept (the condition being judged started over). */
 void egrfw_debounce_restart(egrfw_debounce_t *d);
+/* 1 if a passed sample would change nothing: the counter at pass_at, the result passed (a
+ * healthy monitor's usual tick; perf: the 20 kHz tick tests this inline and calls
+ * egrfw_debounce_step only when it is 0). */
+static inline uint8_t egrfw_debounce_settled(const egrfw_debounce_t *d)
+{
+    return (uint8_t)(d->count == d->cfg->pass_at && d->result == EGRFW_TEST_PASS);
+}
 
 typedef struct {
     uint16_t window_n;           /* samples: window length, samples, >= 1 */

@@ -6,11 +6,12 @@
  * memory; the reaction when one of its inputs changed).
  * Once per position frame each, in the ticks the controller names in o->parts
  * (EGRFW_DIAG_PART_*, its frame schedule): the electrical monitor's model and tests on the
- * frame's means; the supply and the setpoint input; the thermal models (derating); the
- * position sensor (on the frame's position read, whose observation the next parts judge);
- * the end stops; the performance monitors (deviation, jam with its freeing retry,
- * sticking) and the cleaning routine. A part's results reach the DTC memory and the
- * reaction from the next tick on.
+ * frame's means; the inputs (supply, setpoint input, thermal derating), which take the
+ * frame's observation (the position read at the frame's start, the current of that tick);
+ * on that observation the position sensor, the end stops, and the performance monitors
+ * (deviation, jam with its freeing retry, sticking) with the cleaning routine. A part's
+ * results reach the DTC memory from the next tick on; the reaction follows a reported
+ * result, and a change of the suspension, the derating or the freeing retry in its tick.
  * Enable conditions and dependencies: the performance monitors run only with the supply
  * at or above perf_min_V, a position controller driving the bridge, outside the
  * suppression after power-up and after a low supply, and while no sensor or circuit
@@ -69,8 +70,8 @@ typedef struct {
     uint8_t clean_active;        /* 1: the cleaning routine owns the setpoint */
 } egrfw_diag_out_t;
 
-/* The frame's observation, taken in the sensors part (the end stops and the performance
- * monitors judge it in theirs). */
+/* The frame's observation, taken in the inputs part (the position sensor, the end stops and
+ * the performance monitors judge it in theirs). */
 typedef struct {
     egrfw_diag_obs_t o;          /* the observation of the sensors part's tick */
     float i_A;                   /* its current, 0 when not finite, A */
@@ -78,6 +79,7 @@ typedef struct {
     uint8_t perf;                /* 1: the performance monitors judge */
     uint8_t into_stop;           /* 1: the current pushes into the stop the valve is at */
     uint8_t pos_ok;              /* 1: no position-sensor DTC failed (before the sensors part) */
+    uint8_t pos_on;              /* 1: the position monitor's motion tests judge (bridge on, no suspension, no circuit fault) */
 } egrfw_diag_frame_t;
 
 typedef struct {
@@ -108,6 +110,7 @@ typedef struct {
     uint32_t confirmed;          /* bit per DTC: its memory entry is confirmed (CDTC), kept where the memory changes */
     uint16_t i2_n;               /* ticks in i2_sum_A2 */
     uint8_t frame_n;             /* ticks per position frame (pos_ts / ts) */
+    uint8_t tick_results;        /* the every-tick results as last put: over-current | internal << 2 */
     egrfw_diag_frame_t frame;    /* the position part's observation */
     uint8_t react_due;           /* 1: the reaction is to be worked out afresh (an input of it changed, a reset, a clear) */
 } egrfw_diag_t;
