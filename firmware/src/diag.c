@@ -72,13 +72,19 @@ static int32_t egrfw_diag_init_rest(egrfw_diag_t *d, const egrfw_diag_cfg_t *c)
     return r;
 }
 
+/* the ticks of a position frame, pos_ts / ts rounded; 0 when not 1 .. 255 (NaN too) */
+static uint8_t egrfw_diag_frame_n(float ts_s, float pos_ts_s)
+{
+    const float n = (ts_s > 0.0f) ? pos_ts_s / ts_s + 0.5f : 0.0f;
+    return (uint8_t)((n >= 1.0f && n < 256.0f) ? n : 0.0f);
+}
+
 int32_t egrfw_diag_init(egrfw_diag_t *d, const egrfw_diag_cfg_t *cfg, float i_max_A, float ts_s, float pos_ts_s)
 {
     /* the arguments are checked by the blocks that use them (ts: elec, pos_ts: the thermal
      * models and the frame's ticks); i_max against the derating floors, each named for its floor */
-    const float n = (ts_s > 0.0f) ? pos_ts_s / ts_s + 0.5f : 0.0f;
     int32_t r;
-    d->frame_n = (uint8_t)((n >= 1.0f && n < 256.0f) ? n : 0.0f);  /* NaN: 0 */
+    d->frame_n = egrfw_diag_frame_n(ts_s, pos_ts_s);
     r = egrfw_diag_init_monitors(d, cfg, ts_s, pos_ts_s);
     if (r == EGRFW_OK && d->frame_n == 0u) {
         r = EGRFW_BAD(egrfw_diag_cfg_t, winding.tau_s);  /* pos_ts, as the thermal models name it */

@@ -475,6 +475,64 @@ static void test_short_reads_beyond_range(void **state)
     assert_true(k < 60);  /* within 3 ms */
 }
 
+/* a non-finite state every tick: the guard turns the bridge off each time, and the internal
+ * monitor (which sees the guard's finding in the next tick) qualifies P0606 within ~1 ms */
+static void test_guard_state_repeated_is_internal(void **state)
+{
+    static rig_t r;
+    int k;
+    (void)state;
+    cfg_fast();
+    rig_init(&r, EGRFW_MODE_PROPOSED, 412u);
+    egrfw_ctrl_set_setpoint(&r.c, 45.0f);
+    rig_run(&r, 200, NULL);
+    for (k = 0; k < 40 && (r.c.diag.fail_now & BIT(EGRFW_DTC_INTERNAL)) == 0u; k++) {
+        egrfw_current_loop_preset(&r.c.cl, NAN);
+        rig_run(&r, 1, NULL);
+        assert_int_equal(r.out.enable, 0u);
+    }
+    assert_true(k > 10 && k < 40);
+    assert_true(r.c.diag.fail_now & BIT(EGRFW_DTC_INTERNAL));
+}
+
+/* the supervisor's frame parts: the default frame's ticks 5 (inputs), 7 (end stops) and 1
+ * (electrical step); a frame with no more ticks than parts has them all in tick diag_phase */
+static void test_frame_schedule(void **state)
+{
+    static rig_t r;
+    int k;
+    (void)state;
+    cfg_fast();
+    rig_init(&r, EGRFW_MODE_PROPOSED, 412u);
+    for (k = 0; k < 30; k++) {
+        const uint8_t n = r.c.div_count;  /* the frame's tick of this step */
+        const uint8_t stopped = r.c.diag.stop.have_last;
+        rig_run(&r, 1, NULL);
+        if (n == 1u) {
+            assert_int_equal(r.c.diag.elec.count, 0u);  /* stepped, the sums start over */
+        } else {
+            assert_int_not_equal(r.c.diag.elec.count, 0u);
+        }
+        assert_true((r.c.diag.i2_n == 0u) == (n == 5u));
+        assert_true(r.c.diag.stop.have_last == (uint8_t)(stopped || n == 7u));
+    }
+    cfg_fast();
+    cfg.pos_divider = 5u;  /* 4 kHz: the controllers' periods with it */
+    cfg.diag_phase = 2u;
+    cfg.cascade.ts_s = 5.0f * cfg.current_loop.ts_s;
+    cfg.proposed.ts_s = cfg.cascade.ts_s;
+    cfg.precision.hw.ts_s = cfg.cascade.ts_s;
+    cfg.etb.ts_s = (float)cfg.etb.divider * cfg.cascade.ts_s;
+    rig_init(&r, EGRFW_MODE_PROPOSED, 412u);
+    for (k = 0; k < 20; k++) {
+        const uint8_t n = r.c.div_count;
+        rig_run(&r, 1, NULL);
+        assert_true((r.c.diag.elec.count == 0u) == (n == 2u));
+        assert_true((r.c.diag.i2_n == 0u) == (n == 2u));
+        assert_true(r.c.diag.stop.have_last == (uint8_t)(k >= 2));
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -483,6 +541,8 @@ int main(void)
         cmocka_unit_test(test_pos_sensor_fault),
         cmocka_unit_test(test_guard_nonfinite_and_range),
         cmocka_unit_test(test_guard_state),
+        cmocka_unit_test(test_guard_state_repeated_is_internal),
+        cmocka_unit_test(test_frame_schedule),
         cmocka_unit_test(test_supply_suspend_resume),
         cmocka_unit_test(test_derate_limits_every_mode),
         cmocka_unit_test(test_pulse_within_limit),

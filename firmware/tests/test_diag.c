@@ -495,9 +495,36 @@ static void test_diag_position_stuck_while_moving(void **state)
     assert_int_equal(status(&r, EGRFW_DTC_MOTOR_OPEN) & EGRFW_DTC_TF, 0);
 }
 
+static int unreported(const rig_t *r)
+{
+    const uint32_t x = (r->d.fail_now ^ r->d.fail_rep) | (r->d.pass_now ^ r->d.pass_rep);
+    return __builtin_popcount(x);
+}
+
+/* a clear reports every standing result afresh, one DTC a tick, so a tick's cost stays bounded */
+static void test_diag_reports_one_dtc_a_tick(void **state)
+{
+    rig_t r;
+    int n;
+    (void)state;
+    rig_init(&r);
+    rig_run(&r, WARM);
+    assert_int_equal(unreported(&r), 0);
+    egrfw_diag_clear(&r.d, EGRFW_DTC_ALL);
+    n = unreported(&r);
+    assert_true(n > 10);
+    while (n > 0) {
+        r.o.parts = 0u;  /* no part: only the reporting changes the masks */
+        egrfw_diag_step(&r.d, &r.o);
+        assert_int_equal(unreported(&r), n - 1);
+        n--;
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_diag_reports_one_dtc_a_tick),
         cmocka_unit_test(test_diag_init_names_the_field),
         cmocka_unit_test(test_diag_healthy_hold_sets_nothing),
         cmocka_unit_test(test_diag_position_sensor_open_is_latched_safe_state),

@@ -410,6 +410,171 @@ static void test_elecmon_emf_observer(void **state)
     ASSERT_NEAR(m.emf_V, 0.0f, 0.0f);
 }
 
+/* --- the step every n ticks, on the frame's means (the supervisor's 2 kHz step) --- */
+#define N 10u
+
+/* n ticks of the plant and their samples, then the step */
+static void frame(egrfw_elecmon_t *m, plant_t *p, float v, uint8_t still)
+{
+    for (unsigned k = 0u; k < N; k++) {
+        plant_step(p, v);
+        egrfw_elecmon_sample(m, &p->o);
+    }
+    egrfw_elecmon_step(m, &p->o, still);
+}
+
+static int frames_to(egrfw_elecmon_t *m, plant_t *p, float v, const uint8_t *result, int max)
+{
+    for (int k = 1; k <= max; k++) {
+        frame(m, p, v, 1u);
+        if (*result == EGRFW_TEST_FAIL) {
+            return k;
+        }
+    }
+    return -1;
+}
+
+static void test_elecmon_frame_init(void **state)
+{
+    egrfw_elecmon_cfg_t c = cfg_default();
+    egrfw_elecmon_t m;
+    (void)state;
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 0u), BAD(filt));  /* no step period */
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, (uint8_t)N), EGRFW_OK);
+    ASSERT_NEAR(m.step_s, 10.0f * TS, 1e-9f);
+    ASSERT_NEAR(m.filt, 1.0f - 0.3486784f, 1e-5f);  /* ten ticks of 0.1: 1 - 0.9^10 */
+    assert_int_equal(m.frozen_w, 250u);
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 20u), EGRFW_OK);
+    assert_int_equal(m.frozen_w, 255u);  /* at most what the debouncer's step takes */
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
+    ASSERT_NEAR(m.filt, c.filt, 0.0f);  /* n = 1: the tick's own */
+}
+
+/* the healthy valve and the faults, judged on the frame's means: the same verdicts, the
+ * debounce times in ticks as at n = 1 (to a frame) */
+static void test_elecmon_frame_verdicts(void **state)
+{
+    const egrfw_elecmon_cfg_t c = cfg_default();
+    egrfw_elecmon_t m;
+    plant_t p;
+    int n;
+    (void)state;
+    plant_init(&p, 0.1f);
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, (uint8_t)N), EGRFW_OK);
+    const float v[4] = {0.0f, 0.5f, 2.0f, 0.3f};
+    for (int s = 0; s < 4; s++) {
+        for (int k = 0; k < 40; k++) {
+            frame(&m, &p, v[s], 1u);
+            assert_healthy(&m);
+        }
+    }
+    assert_int_equal(m.shrt.result, EGRFW_TEST_PASS);
+    assert_int_equal(m.sensor.result, EGRFW_TEST_PASS);
+    assert_int_equal(m.open.result, EGRFW_TEST_PASS);
+    /* an open circuit: 2 ms of debounce once the model expects 3 A */
+    plant_init(&p, 1.0e6f);
+    egrfw_elecmon_reset(&m);
+    n = frames_to(&m, &p, 1.0f, &m.open.result, 40);
+    assert_true(n > 0 && n <= 6);
+    assert_int_not_equal(m.sensor.result, EGRFW_TEST_FAIL);
+    /* an offset where no current flows: the sensor's */
+    plant_init(&p, 0.1f);
+    p.offset = 4.0f;
+    egrfw_elecmon_reset(&m);
+    n = frames_to(&m, &p, 0.0f, &m.sensor.result, 40);
+    assert_true(n > 0 && n <= 12);
+    assert_int_not_equal(m.shrt.result, EGRFW_TEST_FAIL);
+    /* bridge off and still: after off_n ticks a reading is an offset */
+    plant_init(&p, 0.1f);
+    p.o.bridge_on = 0u;
+    p.offset = -1.0f;
+    egrfw_elecmon_reset(&m);
+    n = frames_to(&m, &p, 0.0f, &m.sensor.result, 40);
+    assert_true(n > (int)(c.off_n / N) && n <= 22);
+}
+
+/* a stuck reading under a moving voltage: a whole frame of it counts 25 per tick */
+static void test_elecmon_frame_frozen(void **state)
+{
+    const egrfw_elecmon_cfg_t c = cfg_default();
+    egrfw_elecmon_t m;
+    plant_t p;
+    (void)state;
+    plant_init(&p, 0.1f);
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, (uint8_t)N), EGRFW_OK);
+    frame(&m, &p, 0.5f, 0u);
+    for (unsigned k = 0u; k < N; k++) {
+        p.o.v_applied_V = 0.5f + 0.1f * (float)k;
+        p.o.i_meas_A = 0.0f;
+        egrfw_elecmon_sample(&m, &p.o);
+    }
+    assert_true(m.frozen_seen);
+    egrfw_elecmon_step(&m, &p.o, 0u);
+    assert_int_equal(m.sensor.result, EGRFW_TEST_FAIL);
+    assert_int_equal(m.frozen_seen, 0u);  /* the next frame starts over */
+}
+
+/* a frame the monitor cannot judge: switched within it, short, or with a non-finite tick */
+static void test_elecmon_frame_no_verdict(void **state)
+{
+    const egrfw_elecmon_cfg_t c = cfg_default();
+    egrfw_elecmon_t m;
+    plant_t p;
+    egrfw_debounce_t before;
+    (void)state;
+    plant_init(&p, 0.1f);
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, (uint8_t)N), EGRFW_OK);
+    for (int k = 0; k < 30; k++) {
+        frame(&m, &p, 0.5f, 1u);
+    }
+    /* the bridge switched off within the frame: no verdict, the model follows the measurement */
+    before = m.sensor;
+    m.off = 7u;
+    for (unsigned k = 0u; k < N; k++) {
+        p.o.bridge_on = (uint8_t)(k < N / 2u);
+        plant_step(&p, 0.5f);
+        egrfw_elecmon_sample(&m, &p.o);
+    }
+    assert_int_equal(m.on_n, N / 2u);
+    egrfw_elecmon_step(&m, &p.o, 1u);
+    assert_int_equal(m.sensor.count, before.count);
+    assert_int_equal(m.off, 0u);
+    ASSERT_NEAR(m.i_model_A, m.i_filt_A, 0.0f);
+    /* a partial frame (after a reset of the caller's schedule): judged nothing, the sums start over */
+    p.o.bridge_on = 1u;
+    before = m.sensor;
+    for (unsigned k = 0u; k < N - 1u; k++) {
+        plant_step(&p, 0.5f);
+        egrfw_elecmon_sample(&m, &p.o);
+    }
+    egrfw_elecmon_step(&m, &p.o, 1u);
+    assert_int_equal(m.sensor.count, before.count);
+    assert_int_equal(m.count, 0u);
+    ASSERT_NEAR(m.sum_i_A, 0.0f, 0.0f);
+    /* a non-finite tick in the frame */
+    for (unsigned k = 0u; k < N; k++) {
+        plant_step(&p, 0.5f);
+        if (k == 3u) {
+            p.o.vbat_V = (float)NAN;
+        }
+        egrfw_elecmon_sample(&m, &p.o);
+        p.o.vbat_V = 12.0f;
+    }
+    assert_int_equal(m.skip, 1u);
+    assert_int_equal(m.count, N - 1u);
+    egrfw_elecmon_step(&m, &p.o, 1u);
+    assert_int_equal(m.sensor.count, before.count);
+    assert_int_equal(m.skip, 0u);
+    /* wild finite readings: the means are limited, the filters stay finite */
+    for (unsigned k = 0u; k < N; k++) {
+        p.o.i_meas_A = (k & 1u) ? 3.0e38f : 2.0e38f;
+        p.o.v_applied_V = 3.0e38f;
+        egrfw_elecmon_sample(&m, &p.o);
+    }
+    egrfw_elecmon_step(&m, &p.o, 1u);
+    assert_true(isfinite(m.i_filt_A) && isfinite(m.r_filt_A) && isfinite(m.emf_V) && isfinite(m.i_model_A));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -423,6 +588,10 @@ int main(void)
         cmocka_unit_test(test_elecmon_overcurrent),
         cmocka_unit_test(test_elecmon_nonfinite_tick_is_skipped),
         cmocka_unit_test(test_elecmon_emf_observer),
+        cmocka_unit_test(test_elecmon_frame_init),
+        cmocka_unit_test(test_elecmon_frame_verdicts),
+        cmocka_unit_test(test_elecmon_frame_frozen),
+        cmocka_unit_test(test_elecmon_frame_no_verdict),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
