@@ -188,11 +188,12 @@ def _pil_cost():
     return mod
 
 
-# The whole tick with the supervisor is measured at 1,656 instructions worst and ~40 % load
-# (bench/pil_cost.py): over the 600 / 20 % budget, which the issue keeps open. These guard
-# against growth; the controller's own share is held to the budget.
-TICK_GUARD = 1800
-LOAD_GUARD = 0.45
+# The whole tick with the supervisor is measured at about 1,000 instructions worst and 27 %
+# load (bench/pil_cost.py; 1,656 and 40 % before the supervisor's parts had ticks of their
+# own): still over the 600 / 20 % budget, which the issue keeps open. These guard against
+# growth; the controller's own share is held to the budget.
+TICK_GUARD = 1100
+LOAD_GUARD = 0.30
 
 
 def test_the_worst_precision_tick_on_the_target(tmp_path):

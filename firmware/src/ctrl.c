@@ -313,7 +313,9 @@ static uint32_t egrfw_ctrl_check_inputs(egrfw_ctrl_t *c, const egrfw_inputs_t *i
     if (c->mode == EGRFW_MODE_CONVENTIONAL && (!in->speed_valid || !egrfw_isfinite(in->speed_radps))) {
         now |= (uint32_t)EGRFW_FLAG_SPEED_INVALID;
     }
-    c->flags |= now;
+    if (now != 0u) {
+        c->flags |= now;
+    }
     return now;
 }
 

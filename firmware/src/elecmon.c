@@ -166,13 +166,13 @@ void egrfw_elecmon_reset(egrfw_elecmon_t *m)
 static uint8_t egrfw_elecmon_frozen(egrfw_elecmon_t *m, float i, float v)
 {
     const egrfw_elecmon_cfg_t *c = m->cfg;
-    if (m->started && i == m->i_prev_A) {
-        m->frozen = egrfw_sat_inc16(m->frozen);
-        m->frozen_V = egrfw_minf(m->frozen_V + egrfw_absf(v - m->v_prev_V), 2.0f * c->frozen_V);
-    } else {
-        m->frozen = 0u;
+    if (!(m->started && i == m->i_prev_A)) {
+        m->frozen = 0u;  /* the usual tick: a live reading */
         m->frozen_V = 0.0f;
+        return 0u;
     }
+    m->frozen = egrfw_sat_inc16(m->frozen);
+    m->frozen_V = egrfw_minf(m->frozen_V + egrfw_absf(v - m->v_prev_V), 2.0f * c->frozen_V);
     return (uint8_t)(m->frozen >= c->frozen_n && m->frozen_V >= c->frozen_V);
 }
 
@@ -333,7 +333,7 @@ void egrfw_elecmon_sample(egrfw_elecmon_t *m, const egrfw_diag_obs_t *o)
         } else if (!egrfw_debounce_settled(&m->oc)) {
             (void)egrfw_debounce_step(&m->oc, EGRFW_TEST_PASS);
         }
-        m->on_n = egrfw_sat_inc16(m->on_n);
+        m->on_n++;  /* <= count: compared only when count is n (a saturated count never is) */
     }
     m->frozen_seen |= egrfw_elecmon_frozen(m, i, v);
     /* raw: the step limits the means, so a wild sample cannot make a filter or the model infinite */
