@@ -125,9 +125,41 @@ static int32_t egrfw_ctrl_init_blocks(egrfw_ctrl_t *c, const egrfw_ctrl_cfg_t *c
     return r;
 }
 
+/* The supervisor's frame parts (egrfw_diag_obs_t.parts), one a tick in this order from the
+ * frame's diag_phase tick on, wrapping round the frame past the position task's tick: the
+ * thermal models (and the frame's observation, at diag_phase), the position sensor, the end
+ * stops, the performance monitors, a free tick, the electrical step, the sticking monitor's
+ * spring current (the controller's own part), a free tick, the supply (the default frame:
+ * ticks 5, 6, 7, 8, -, 1, 2, -, 4). No tick carries two parts, or a part and the position
+ * task, or the position task and the reporting of a part's results; all in the diag_phase
+ * tick when the frame is too short for that. One more part: a free row (0) made its. */
+#define EGRFW_CTRL_PART_SPRING 0x80u  /* not the supervisor's: the spring current for its sticking monitor */
+static const uint8_t egrfw_ctrl_diag_parts[] = {
+    EGRFW_DIAG_PART_THERMAL, EGRFW_DIAG_PART_SENSORS, EGRFW_DIAG_PART_STOPS, EGRFW_DIAG_PART_PERF, 0u,
+    EGRFW_DIAG_PART_ELEC,    EGRFW_CTRL_PART_SPRING,  0u,                    EGRFW_DIAG_PART_SUPPLY,
+};
+#define EGRFW_CTRL_DIAG_NPARTS ((uint8_t)EGRFW_NROWS(egrfw_ctrl_diag_parts))
+
+/* The supervisor's parts of the frame's tick n. */
+static uint8_t egrfw_ctrl_diag_parts_at(const egrfw_ctrl_t *c, uint8_t n)
+{
+    const uint8_t p = c->cfg->diag_phase;
+    const uint8_t div = c->cfg->pos_divider;
+    uint8_t i;
+    if (div <= EGRFW_CTRL_DIAG_NPARTS) {
+        return (n == p) ? (uint8_t)(EGRFW_DIAG_PARTS | EGRFW_CTRL_PART_SPRING) : 0u;
+    }
+    if (n == 0u) {
+        return 0u;  /* the position task's */
+    }
+    i = (uint8_t)((n >= p) ? (uint32_t)n - p : (uint32_t)n + div - 1u - p);  /* the ticks from diag_phase on, tick 0 left out */
+    return (i < EGRFW_CTRL_DIAG_NPARTS) ? egrfw_ctrl_diag_parts[i] : 0u;
+}
+
 int32_t egrfw_ctrl_init(egrfw_ctrl_t *c, const egrfw_ctrl_cfg_t *cfg)
 {
     int32_t r = egrfw_ctrl_check(cfg);
+    uint8_t n;
     if (r == EGRFW_OK) {
         r = egrfw_ctrl_init_blocks(c, cfg);
     }
@@ -141,6 +173,9 @@ int32_t egrfw_ctrl_init(egrfw_ctrl_t *c, const egrfw_ctrl_cfg_t *cfg)
         return r;
     }
     c->cfg = cfg;
+    for (n = 0u; n < EGRFW_CTRL_FRAME_N; n++) {
+        c->diag_parts[n] = egrfw_ctrl_diag_parts_at(c, n);
+    }
     c->pct_per_count = egrfw_adc_pct_per_count(cfg->adc_at_0pct, cfg->adc_at_100pct);
     c->pulse_L_per_ts = cfg->precision.hw.L_H / cfg->precision.hw.fast_ts_s;
     egrfw_ctrl_reset(c);
@@ -212,6 +247,7 @@ void egrfw_ctrl_reset(egrfw_ctrl_t *c)
     c->suspended = 0u;
     c->sp_invalid = 0u;
     c->guard_bad = 0u;
+    c->spring_A = 0.0f;
     c->tlm.ki_eff = egrfw_proposed_ki_eff(&c->prop);
     c->tlm.in_band = 0u;
     c->tlm.setpoint_fw_pct = c->setpoint_pct;
@@ -326,42 +362,15 @@ static uint8_t egrfw_ctrl_state_bad(const egrfw_ctrl_t *c)
     return (uint8_t)(!egrfw_isfinite(c->i_ref_pos_A) || !egrfw_isfinite(egrfw_current_loop_integ(&c->cl)));
 }
 
-/* The supervisor's frame parts (egrfw_diag_obs_t.parts), one a tick in this order from the
- * frame's diag_phase tick on, wrapping round the frame past the position task's tick: the
- * inputs (the frame's observation, at diag_phase), the position sensor, the end stops, the
- * performance monitors, a free tick, the electrical step (ticks 5, 6, 7, 8, 1 of the
- * default frame, 9 free). No tick carries two parts, or a part and the position task, or
- * the position task and the reporting of a part's results; all in the diag_phase tick when
- * the frame is too short for that. One more part: one more row (0: a free tick). */
-static const uint8_t egrfw_ctrl_diag_parts[] = {
-    EGRFW_DIAG_PART_INPUTS, EGRFW_DIAG_PART_SENSORS, EGRFW_DIAG_PART_STOPS,
-    EGRFW_DIAG_PART_PERF,   0u,                      EGRFW_DIAG_PART_ELEC,
-};
-#define EGRFW_CTRL_DIAG_NPARTS ((uint8_t)EGRFW_NROWS(egrfw_ctrl_diag_parts))
-
-/* The supervisor's parts of this tick. */
-static uint8_t egrfw_ctrl_diag_parts_now(const egrfw_ctrl_t *c)
-{
-    const uint8_t p = c->cfg->diag_phase;
-    const uint8_t div = c->cfg->pos_divider;
-    const uint8_t n = c->div_count;
-    uint8_t i;
-    if (div <= EGRFW_CTRL_DIAG_NPARTS) {
-        return (n == p) ? (uint8_t)EGRFW_DIAG_PARTS : 0u;
-    }
-    if (n == 0u) {
-        return 0u;  /* the position task's */
-    }
-    i = (uint8_t)((n >= p) ? (uint32_t)n - p : (uint32_t)n + div - 1u - p);  /* the ticks from diag_phase on, tick 0 left out */
-    return (i < EGRFW_CTRL_DIAG_NPARTS) ? egrfw_ctrl_diag_parts[i] : 0u;
-}
-
 /* The supervisor's observation of this tick; its frame parts as scheduled. */
 static void egrfw_ctrl_diagnose(egrfw_ctrl_t *c, const egrfw_inputs_t *in, uint32_t bad)
 {
     const egrfw_ctrl_cfg_t *k = c->cfg;
     egrfw_diag_obs_t o;
-    o.parts = egrfw_ctrl_diag_parts_now(c);
+    /* perf: the 20 kHz tick looks its parts up (the frame's first EGRFW_CTRL_FRAME_N ticks) */
+    const uint8_t parts = (c->div_count < EGRFW_CTRL_FRAME_N) ? c->diag_parts[c->div_count]
+                                                              : egrfw_ctrl_diag_parts_at(c, c->div_count);
+    o.parts = (uint8_t)(parts & EGRFW_DIAG_PARTS);
     if (bad == 0u) {
         o.i_meas_A = in->current_A;
         o.vbat_V = in->vbat_V;
@@ -375,12 +384,13 @@ static void egrfw_ctrl_diagnose(egrfw_ctrl_t *c, const egrfw_inputs_t *in, uint3
     o.i_ref_A = egrfw_current_loop_ref(&c->cl);
     o.setpoint_pct = c->setpoint_pct;
     o.pos_pct = c->pos_pct;
-    /* the elastic spring: midway between the opening and closing curves (friction both ways);
-     * the sticking monitor's, in its part of the frame */
-    o.spring_A = ((o.parts & EGRFW_DIAG_PART_PERF) != 0u)
-                     ? 0.5f * (egrfw_table_eval(&k->precision.ff_open, c->pos_pct) +
-                               egrfw_table_eval(&k->precision.ff_close, c->pos_pct))
-                     : 0.0f;
+    /* the elastic spring at the frame's position: midway between the opening and closing
+     * curves (friction both ways), for the sticking monitor in its part of the frame */
+    if ((parts & EGRFW_CTRL_PART_SPRING) != 0u) {
+        c->spring_A = 0.5f * (egrfw_table_eval(&k->precision.ff_open, c->pos_pct) +
+                              egrfw_table_eval(&k->precision.ff_close, c->pos_pct));
+    }
+    o.spring_A = c->spring_A;
     o.pos_adc = c->pos_adc;
     o.bridge_on = c->enabled;
     o.active = (uint8_t)(c->mode >= EGRFW_MODE_CONVENTIONAL);

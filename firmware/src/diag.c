@@ -206,7 +206,7 @@ static void egrfw_diag_results_elec(egrfw_diag_t *d)
                        EGRFW_DIAG_PASSES(sensor, CUR_SENSOR));
 }
 
-/* ... the inputs part: supply, setpoint input, thermal models */
+/* ... the supply and thermal parts: supply, setpoint input, thermal models */
 #define EGRFW_DIAG_INPUTS                                                                           \
     (EGRFW_DIAG_BIT(EGRFW_DTC_VBAT_LOW) | EGRFW_DIAG_BIT(EGRFW_DTC_VBAT_HIGH) |                      \
      EGRFW_DIAG_BIT(EGRFW_DTC_WINDING_HOT) | EGRFW_DIAG_BIT(EGRFW_DTC_BRIDGE_HOT) |                  \
@@ -346,20 +346,27 @@ static void egrfw_diag_elec(egrfw_diag_t *d, const egrfw_diag_obs_t *o)
     egrfw_diag_results_elec(d);
 }
 
-/* the inputs part: supply, the setpoint input (its flag holds until a valid setpoint comes:
- * one sample stands for the frame's ticks), both thermal models on the mean I2 since the
- * last, then the frame's observation for the parts that follow (a change of the suspension
- * or of the derating limit is the reaction's, in this tick) */
-static void egrfw_diag_inputs(egrfw_diag_t *d, const egrfw_diag_obs_t *o)
+/* the supply part: supply voltage, the setpoint input (its flag holds until a valid setpoint
+ * comes: one sample stands for the frame's ticks); a change of the suspension is the
+ * reaction's, in this tick */
+static void egrfw_diag_supply(egrfw_diag_t *d, const egrfw_diag_obs_t *o)
+{
+    const uint8_t suspend = d->supply.suspend;
+    egrfw_supplymon_step(&d->supply, o->vbat_V);
+    (void)egrfw_debounce_step_n(&d->setpoint, o->setpoint_invalid ? EGRFW_TEST_FAIL : EGRFW_TEST_PASS, d->frame_n);
+    egrfw_diag_results_inputs(d);
+    d->react_due |= (uint8_t)(d->supply.suspend != suspend);
+}
+
+/* the thermal part: both models on the mean I2 since the last, then the frame's observation
+ * for the parts that follow (a change of the derating limit is the reaction's, in this tick) */
+static void egrfw_diag_thermal(egrfw_diag_t *d, const egrfw_diag_obs_t *o)
 {
     egrfw_diag_frame_t *f = &d->frame;
     const float i2 = (d->i2_n > 0u) ? d->i2_sum_A2 / (float)d->i2_n : 0.0f;
     const float lim = egrfw_minf(d->winding.i_lim_A, d->bridge.i_lim_A);
-    const uint8_t suspend = d->supply.suspend;
     const float i = egrfw_isfinite(o->i_meas_A) ? o->i_meas_A : 0.0f;
     const uint8_t circuit = (uint8_t)((d->fail_now & EGRFW_DIAG_CIRCUIT) != 0u);
-    egrfw_supplymon_step(&d->supply, o->vbat_V);
-    (void)egrfw_debounce_step_n(&d->setpoint, o->setpoint_invalid ? EGRFW_TEST_FAIL : EGRFW_TEST_PASS, d->frame_n);
     (void)egrfw_thermal_step(&d->winding, i2, d->i_max_A);
     (void)egrfw_thermal_step(&d->bridge, i2, d->i_max_A);
     d->i2_sum_A2 = 0.0f;
@@ -372,7 +379,7 @@ static void egrfw_diag_inputs(egrfw_diag_t *d, const egrfw_diag_obs_t *o)
     f->into_stop = (uint8_t)((i > 0.0f && d->stop.at_open) || (i < 0.0f && d->stop.at_closed));
     f->pos_ok = (uint8_t)((d->fail_now & EGRFW_DIAG_POS_SENSOR) == 0u);
     f->pos_on = (uint8_t)(o->bridge_on && !d->supply.suspend && !circuit);
-    d->react_due |= (uint8_t)(d->supply.suspend != suspend || f->i_lim_A != lim);
+    d->react_due |= (uint8_t)(f->i_lim_A != lim);
 }
 
 /* the sensors part on the frame's observation: the position sensor */
@@ -418,8 +425,11 @@ static void egrfw_diag_parts(egrfw_diag_t *d, const egrfw_diag_obs_t *o)
     if ((p & EGRFW_DIAG_PART_ELEC) != 0u) {
         egrfw_diag_elec(d, o);
     }
-    if ((p & EGRFW_DIAG_PART_INPUTS) != 0u) {
-        egrfw_diag_inputs(d, o);
+    if ((p & EGRFW_DIAG_PART_SUPPLY) != 0u) {
+        egrfw_diag_supply(d, o);
+    }
+    if ((p & EGRFW_DIAG_PART_THERMAL) != 0u) {
+        egrfw_diag_thermal(d, o);
     }
     if ((p & EGRFW_DIAG_PART_SENSORS) != 0u) {
         egrfw_diag_sensors(d);

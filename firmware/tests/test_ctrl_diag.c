@@ -504,10 +504,19 @@ static void test_frame_schedule(void **state)
     (void)state;
     cfg_fast();
     rig_init(&r, EGRFW_MODE_PROPOSED, 412u);
+    cfg.diag.supply.powerup_n = 100u;
+    cfg.precision.ff_open.y[0] = 2.0f;  /* a spring of 3 A, both directions' mean */
+    cfg.precision.ff_close.y[0] = 4.0f;
+    rig_init(&r, EGRFW_MODE_PROPOSED, 412u);
     for (k = 0; k < 30; k++) {
         const uint8_t n = r.c.div_count;  /* the frame's tick of this step */
         const uint8_t stopped = r.c.diag.stop.have_last;
+        const uint16_t powerup = r.c.diag.supply.powerup;
+        const float spring = r.c.spring_A;
         rig_run(&r, 1, NULL);
+        assert_true((r.c.diag.supply.powerup != powerup) == (n == 4u));  /* the supply's samples */
+        assert_true((r.c.spring_A != spring) == (n == 2u && k < 10));  /* the valve stays: once */
+        ASSERT_NEAR(r.c.spring_A, (k >= 2) ? 3.0f : 0.0f, 0.0f);
         if (n == 1u) {
             assert_int_equal(r.c.diag.elec.count, 0u);  /* stepped, the sums start over */
         } else {
@@ -530,6 +539,20 @@ static void test_frame_schedule(void **state)
         assert_true((r.c.diag.elec.count == 0u) == (n == 2u));
         assert_true((r.c.diag.i2_n == 0u) == (n == 2u));
         assert_true(r.c.diag.stop.have_last == (uint8_t)(k >= 2));
+    }
+    /* a 20-tick frame (1 kHz): ticks 5 to 8 and 10, the ticks past the table worked out */
+    cfg_fast();
+    cfg.pos_divider = 20u;
+    cfg.cascade.ts_s = 20.0f * cfg.current_loop.ts_s;
+    cfg.proposed.ts_s = cfg.cascade.ts_s;
+    cfg.precision.hw.ts_s = cfg.cascade.ts_s;
+    cfg.etb.ts_s = (float)cfg.etb.divider * cfg.cascade.ts_s;
+    rig_init(&r, EGRFW_MODE_PROPOSED, 412u);
+    for (k = 0; k < 60; k++) {
+        const uint8_t n = r.c.div_count;
+        rig_run(&r, 1, NULL);
+        assert_true((r.c.diag.elec.count == 0u) == (n == 10u));
+        assert_true((r.c.diag.i2_n == 0u) == (n == 5u));
     }
 }
 

@@ -9,11 +9,12 @@
  *   2. range-checks the inputs (finite, within i_range_A / vbat_range_V): a tick with
  *      an implausible input, or a non-finite state, has the bridge off,
  *   3. runs the supervisor (egrfw_diag): its every-tick part, and its frame parts one a
- *      tick from tick diag_phase of the pos_divider-tick frame on (inputs, which take the
- *      frame's observation with the position read at the frame's start; position sensor;
- *      end stops; performance; a free tick; the electrical step), wrapping round the frame
- *      past the position task's tick (the default frame: ticks 5 to 8 and 1); all in tick
- *      diag_phase when the frame has no more ticks than that,
+ *      tick from tick diag_phase of the pos_divider-tick frame on (thermal models, which
+ *      take the frame's observation with the position read at the frame's start; position
+ *      sensor; end stops; performance; -; the electrical step; the spring current for the
+ *      sticking monitor; -; supply), wrapping round the frame past the position task's tick
+ *      (the default frame: ticks 5 to 8, 1, 2 and 4); all in tick diag_phase when the frame
+ *      has no more ticks than that,
  *   4. applies its reaction: OFF (and MODE_OFF): bridge off, loops reset (what the
  *      controllers learned stays); SUSPEND: bridge off, every loop frozen, on resume the
  *      current loop and precision's move start afresh; RETRY: the freeing retry's current
@@ -76,6 +77,9 @@
 #define EGRFW_STOP_CLOSED 1               /* parked on the closed stop: no current, the spring holds */
 #define EGRFW_STOP_OPEN 2                 /* held on the open stop with open_hold_A */
 
+/* The frame's ticks whose supervisor parts egrfw_ctrl_init tabulates (longer frames work them out) */
+#define EGRFW_CTRL_FRAME_N 16
+
 /* egrfw_ctrl_set_mode() on a mode that does not exist */
 #define EGRFW_ERR_MODE 1
 
@@ -118,6 +122,7 @@ typedef struct {
     float ff_A;                   /* A: feed-forward of the last position-task tick */
     float duty;                   /* last duty (the EMF observer's applied voltage; 0 while off) */
     float i_lim_A;                /* A: the current limit applied in the last tick (the supervisor's) */
+    float spring_A;               /* A: the spring current at the frame's position (the sticking monitor's), its part of the frame */
     uint32_t flags;               /* EGRFW_FLAG_* bits */
     uint32_t tick;                /* 20 kHz steps since reset */
     uint32_t pos_task_count;      /* position-task executions since reset */
@@ -130,6 +135,7 @@ typedef struct {
     uint8_t sp_invalid;           /* 1: the last setpoint received was not finite (until a valid one comes) */
     uint8_t guard_bad;            /* 1: the output guard found a non-finite state or duty in the last tick */
     uint8_t loops_fresh;          /* 1: the loops are as reset (nothing ran since) */
+    uint8_t diag_parts[EGRFW_CTRL_FRAME_N];  /* the supervisor's parts (EGRFW_DIAG_PART_*) of the frame's first ticks, from init */
     egrfw_telemetry_t tlm;        /* published at the end of every step */
 } egrfw_ctrl_t;
 

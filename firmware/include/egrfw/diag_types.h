@@ -29,11 +29,12 @@
 /* The supervisor's parts that run once per position frame (egrfw_diag_obs_t.parts), each in
  * the tick its controller schedules; several in one tick run in this order. */
 #define EGRFW_DIAG_PART_ELEC 1u      /* the electrical monitor's step on the frame's means */
-#define EGRFW_DIAG_PART_INPUTS 2u    /* supply, setpoint input, thermal models; takes the frame's observation */
-#define EGRFW_DIAG_PART_SENSORS 4u   /* position sensor on that observation */
-#define EGRFW_DIAG_PART_STOPS 8u     /* end-stop learning on it */
-#define EGRFW_DIAG_PART_PERF 16u     /* performance monitors on it, cleaning routine */
-#define EGRFW_DIAG_PARTS 31u         /* all of them */
+#define EGRFW_DIAG_PART_SUPPLY 2u    /* supply voltage, setpoint input */
+#define EGRFW_DIAG_PART_THERMAL 4u   /* thermal models (derating); takes the frame's observation */
+#define EGRFW_DIAG_PART_SENSORS 8u   /* position sensor on that observation */
+#define EGRFW_DIAG_PART_STOPS 16u    /* end-stop learning on it */
+#define EGRFW_DIAG_PART_PERF 32u     /* performance monitors on it, cleaning routine */
+#define EGRFW_DIAG_PARTS 63u         /* all of them */
 
 /* What the controller measured and commanded in one 20 kHz tick (the supervisor's input). */
 typedef struct {
