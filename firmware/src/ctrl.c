@@ -127,16 +127,22 @@ static int32_t egrfw_ctrl_init_blocks(egrfw_ctrl_t *c, const egrfw_ctrl_cfg_t *c
 
 /* The supervisor's frame parts (egrfw_diag_obs_t.parts), one a tick in this order from the
  * frame's diag_phase tick on, wrapping round the frame past the position task's tick: the
- * thermal models (and the frame's observation, at diag_phase), the position sensor, the end
- * stops, the performance monitors, a free tick, the electrical step, the sticking monitor's
- * spring current (the controller's own part), a free tick, the supply (the default frame:
- * ticks 5, 6, 7, 8, -, 1, 2, -, 4). No tick carries two parts, or a part and the position
- * task, or the position task and the reporting of a part's results; all in the diag_phase
- * tick when the frame is too short for that. One more part: a free row (0) made its. */
+ * supply and the thermal models (and the frame's observation, at diag_phase: the supply
+ * judged in the tick it always was, so the suspension's timing stays), the position sensor,
+ * the end stops, the performance monitors, a free tick, the electrical step, the sticking
+ * monitor's spring current (the controller's own part) (the default frame: ticks 5, 6, 7,
+ * 8, -, 1, 2; 3 and 4 free). No tick carries two parts, or a part and the position task, or
+ * the position task and the reporting of a part's results; all in the diag_phase tick when
+ * the frame is too short for that. One more part: one more row. */
 #define EGRFW_CTRL_PART_SPRING 0x80u  /* not the supervisor's: the spring current for its sticking monitor */
 static const uint8_t egrfw_ctrl_diag_parts[] = {
-    EGRFW_DIAG_PART_THERMAL, EGRFW_DIAG_PART_SENSORS, EGRFW_DIAG_PART_STOPS, EGRFW_DIAG_PART_PERF, 0u,
-    EGRFW_DIAG_PART_ELEC,    EGRFW_CTRL_PART_SPRING,  0u,                    EGRFW_DIAG_PART_SUPPLY,
+    EGRFW_DIAG_PART_SUPPLY | EGRFW_DIAG_PART_THERMAL,
+    EGRFW_DIAG_PART_SENSORS,
+    EGRFW_DIAG_PART_STOPS,
+    EGRFW_DIAG_PART_PERF,
+    0u,
+    EGRFW_DIAG_PART_ELEC,
+    EGRFW_CTRL_PART_SPRING,
 };
 #define EGRFW_CTRL_DIAG_NPARTS ((uint8_t)EGRFW_NROWS(egrfw_ctrl_diag_parts))
 

@@ -514,7 +514,7 @@ static void test_frame_schedule(void **state)
         const uint16_t powerup = r.c.diag.supply.powerup;
         const float spring = r.c.spring_A;
         rig_run(&r, 1, NULL);
-        assert_true((r.c.diag.supply.powerup != powerup) == (n == 4u));  /* the supply's samples */
+        assert_true((r.c.diag.supply.powerup != powerup) == (n == 5u));  /* the supply's samples */
         assert_true((r.c.spring_A != spring) == (n == 2u && k < 10));  /* the valve stays: once */
         ASSERT_NEAR(r.c.spring_A, (k >= 2) ? 3.0f : 0.0f, 0.0f);
         if (n == 1u) {

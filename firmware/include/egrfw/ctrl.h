@@ -9,12 +9,12 @@
  *   2. range-checks the inputs (finite, within i_range_A / vbat_range_V): a tick with
  *      an implausible input, or a non-finite state, has the bridge off,
  *   3. runs the supervisor (egrfw_diag): its every-tick part, and its frame parts one a
- *      tick from tick diag_phase of the pos_divider-tick frame on (thermal models, which
- *      take the frame's observation with the position read at the frame's start; position
- *      sensor; end stops; performance; -; the electrical step; the spring current for the
- *      sticking monitor; -; supply), wrapping round the frame past the position task's tick
- *      (the default frame: ticks 5 to 8, 1, 2 and 4); all in tick diag_phase when the frame
- *      has no more ticks than that,
+ *      tick from tick diag_phase of the pos_divider-tick frame on (supply and thermal
+ *      models, which take the frame's observation with the position read at the frame's
+ *      start; position sensor; end stops; performance; -; the electrical step; the spring
+ *      current for the sticking monitor), wrapping round the frame past the position task's
+ *      tick (the default frame: ticks 5 to 8, 1 and 2); all in tick diag_phase when the
+ *      frame has no more ticks than that,
  *   4. applies its reaction: OFF (and MODE_OFF): bridge off, loops reset (what the
  *      controllers learned stays); SUSPEND: bridge off, every loop frozen, on resume the
  *      current loop and precision's move start afresh; RETRY: the freeing retry's current
