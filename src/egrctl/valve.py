@@ -120,7 +120,7 @@ CROSS: tuple[Cross, ...] = (
     Cross(("crank_radius_mm", "crank_angle0_deg", "travel_deg"), "full lift", _lift_mm, 0.1, math.inf, " mm",
           "a valve needs a stroke"),
     Cross(("L_H", "R_ohm"), "L_H / R_ohm (tau_e)", lambda p: p["L_H"] / p["R_ohm"], CONTROL_PERIOD_S, 1.0, " s",
-          "the electrical time constant, at least one 50 us tick (the supervisor's circuit model steps it per tick)"),
+          "the electrical time constant, at least one 50 us tick (the supervisor's circuit model wants its tick within it)"),
     Cross(("J_kgm2", "R_ohm", "kt_Nm_per_A"), "J_kgm2 R_ohm / kt_Nm_per_A^2 (tau_m)",
           lambda p: p["J_kgm2"] * p["R_ohm"] / p["kt_Nm_per_A"] ** 2, 1e-5, 100.0, " s",
           "the mechanical time constant"),
