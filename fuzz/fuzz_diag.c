@@ -87,7 +87,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         uint8_t repeat;
         observe(&f, &o, &repeat);
         for (uint8_t r = 0u; r < repeat; r++, ticks++) {
-            o.pos_fresh = (uint8_t)(ticks % 10u == 0u);
+            o.parts = (uint8_t)((ticks % 10u == 0u) ? EGRFW_DIAG_PARTS : 0u);  /* every part in the frame's first tick */
             egrfw_diag_step(&d, &o);
             check(&d, i_max);
         }

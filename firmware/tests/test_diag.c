@@ -9,6 +9,8 @@
 #define POS_TS 0.5e-3f
 #define SECOND 20000
 #define WARM (SECOND / 5)  /* past the power-up suppression */
+/* the supervisor's frame parts of tick k: all of them in the first tick of each 10-tick frame */
+#define FRAME_PARTS(k) ((uint8_t)(((k) % 10u == 0u) ? EGRFW_DIAG_PARTS : 0u))
 
 typedef struct {
     egrfw_diag_cfg_t cfg;
@@ -61,7 +63,7 @@ static void rig_tick(rig_t *r)
     r->i_true = a * r->i_true + (1.0f - a) * r->o.v_applied_V / r->r_ohm;
     r->o.i_meas_A = r->i_true + r->offset + 0.05f * ((float)(r->rng >> 8) * (1.0f / 8388608.0f) - 1.0f);
     r->o.i_ref_A = r->i_true;
-    r->o.pos_fresh = (uint8_t)(r->tick % 10u == 0u);
+    r->o.parts = FRAME_PARTS(r->tick);  /* every part in the frame's first tick */
     egrfw_diag_step(&r->d, &r->o);
     /* the controller obeys: bridge off in the safe state and while suspended */
     r->o.bridge_on = (uint8_t)(r->d.out.reaction < EGRFW_REACT_SUSPEND);
@@ -272,6 +274,7 @@ static void test_diag_jam_retry_then_safe_state(void **state)
     assert_int_equal(r.d.out.reaction, EGRFW_REACT_OFF);
     assert_true(k < SECOND / 2);  /* within 500 ms */
     assert_true(retry > 0);
+    rig_tick(&r);  /* a part's result reaches the DTC memory in the next tick */
     assert_true((status(&r, EGRFW_DTC_JAM_CLOSED) & EGRFW_DTC_TF) != 0u);
     assert_true((status(&r, EGRFW_DTC_JAM_OPEN) & EGRFW_DTC_TF) == 0u);
     assert_int_equal(egrfw_dtc_code(EGRFW_DTC_JAM_CLOSED), 0x042E);
@@ -405,7 +408,7 @@ static void test_diag_edges(void **state)
     r.o.setpoint_pct = (float)INFINITY;
     r.o.pos_pct = (float)NAN;
     for (int k = 0; k < 40; k++) {
-        r.o.pos_fresh = (uint8_t)(k % 10 == 0);
+        r.o.parts = FRAME_PARTS(k);
         egrfw_diag_step(&r.d, &r.o);
     }
     ff = &r.d.dtc.mem.entry[EGRFW_DTC_INTERNAL].ff;
@@ -420,7 +423,7 @@ static void test_diag_edges(void **state)
     assert_true((status(&r, EGRFW_DTC_INTERNAL) & EGRFW_DTC_TF) != 0u);
     /* no position task for a while: the thermal model gets the mean of the ticks between */
     rig_init(&r);
-    r.o.pos_fresh = 0u;
+    r.o.parts = 0u;
     for (int k = 0; k < 1000; k++) {
         r.o.i_meas_A = 5.0f;
         r.o.v_applied_V = 0.5f;
@@ -428,7 +431,7 @@ static void test_diag_edges(void **state)
     }
     assert_int_equal(r.d.i2_n, 1000u);
     ASSERT_NEAR(r.d.i2_sum_A2, 25000.0f, 1.0f);
-    r.o.pos_fresh = 1u;
+    r.o.parts = EGRFW_DIAG_PARTS;
     egrfw_diag_step(&r.d, &r.o);
     assert_int_equal(r.d.i2_n, 0u);
     assert_true(r.d.winding.t_C > r.cfg.winding.t_amb_C);
@@ -484,7 +487,7 @@ static void test_diag_position_stuck_while_moving(void **state)
         r.o.v_applied_V = 6.5f;
         r.o.i_meas_A = 5.0f + 0.01f * (float)(k & 3);
         r.o.i_ref_A = 5.0f;
-        r.o.pos_fresh = (uint8_t)(k % 10 == 0);
+        r.o.parts = FRAME_PARTS(k);
         egrfw_diag_step(&r.d, &r.o);
     }
     assert_true(k < 200);  /* within 10 ms */
@@ -524,7 +527,7 @@ static int bridge_off_ticks_to_sensor_fault(rig_t *r, float offset_A, int max)
     r->o.v_applied_V = 0.0f;
     for (k = 1; k <= max; k++) {
         r->o.i_meas_A = offset_A + 0.01f * (float)(k & 3);
-        r->o.pos_fresh = (uint8_t)(k % 10 == 0);
+        r->o.parts = FRAME_PARTS(k);
         egrfw_diag_step(&r->d, &r->o);
         if ((status(r, EGRFW_DTC_CUR_SENSOR) & EGRFW_DTC_TF) != 0u) {
             return k;
@@ -559,9 +562,36 @@ static void test_diag_zero_point_despite_a_travel_residue(void **state)
     assert_int_equal(status(&r, EGRFW_DTC_CUR_SENSOR) & EGRFW_DTC_TF, 0);
 }
 
+static int unreported(const rig_t *r)
+{
+    const uint32_t x = (r->d.fail_now ^ r->d.fail_rep) | (r->d.pass_now ^ r->d.pass_rep);
+    return __builtin_popcount(x);
+}
+
+/* a clear reports every standing result afresh, one DTC a tick, so a tick's cost stays bounded */
+static void test_diag_reports_one_dtc_a_tick(void **state)
+{
+    rig_t r;
+    int n;
+    (void)state;
+    rig_init(&r);
+    rig_run(&r, WARM);
+    assert_int_equal(unreported(&r), 0);
+    egrfw_diag_clear(&r.d, EGRFW_DTC_ALL);
+    n = unreported(&r);
+    assert_true(n > 10);
+    while (n > 0) {
+        r.o.parts = 0u;  /* no part: only the reporting changes the masks */
+        egrfw_diag_step(&r.d, &r.o);
+        assert_int_equal(unreported(&r), n - 1);
+        n--;
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_diag_reports_one_dtc_a_tick),
         cmocka_unit_test(test_diag_init_names_the_field),
         cmocka_unit_test(test_diag_healthy_hold_sets_nothing),
         cmocka_unit_test(test_diag_current_offset_step_at_a_still_valve),
