@@ -21,6 +21,12 @@ static const egrfw_range_t ctrl_ranges[] = {
     {CTRL_OFF(stop_band_pct), 0u, EGRFW_V_0, EGRFW_V_1},
 };
 
+/* 1 if mode is compiled into this build (EGRFW_MODES_BUILT, egrfw/ctrl.h) */
+static uint8_t egrfw_ctrl_mode_built(uint8_t mode)
+{
+    return (uint8_t)(mode < EGRFW_MODE_COUNT && ((EGRFW_MODES_BUILT >> mode) & 1u) != 0u);
+}
+
 /* |a/b - 1| <= 1e-3 */
 static uint8_t egrfw_ts_match(float a, float b)
 {
@@ -43,7 +49,7 @@ static int32_t egrfw_ctrl_check_setpoint(const egrfw_ctrl_cfg_t *cfg)
 static int32_t egrfw_ctrl_check(const egrfw_ctrl_cfg_t *cfg)
 {
     int32_t r = egrfw_check_ranges(cfg, ctrl_ranges, EGRFW_NROWS(ctrl_ranges));
-    if (r == EGRFW_OK && !EGRFW_ETB_PID && cfg->mode == EGRFW_MODE_ETB_PID) {
+    if (r == EGRFW_OK && !egrfw_ctrl_mode_built(cfg->mode)) {
         r = EGRFW_BAD(egrfw_ctrl_cfg_t, mode);  /* not in this build */
     }
     if (r == EGRFW_OK && cfg->adc_at_0pct == cfg->adc_at_100pct) {
@@ -55,7 +61,7 @@ static int32_t egrfw_ctrl_check(const egrfw_ctrl_cfg_t *cfg)
     if (r == EGRFW_OK && (cfg->diag_phase >= cfg->pos_divider || (cfg->diag_phase == 0u && cfg->pos_divider > 1u))) {
         r = EGRFW_BAD(egrfw_ctrl_cfg_t, diag_phase);
     }
-    if (r == EGRFW_OK && cfg->cascade.ff_enable) {
+    if (r == EGRFW_OK && EGRFW_CASCADE && cfg->cascade.ff_enable) {
         r = EGRFW_IN(egrfw_ctrl_cfg_t, proposed.ff_open, egrfw_table_check(&cfg->proposed.ff_open));
     }
     return r;
@@ -81,10 +87,10 @@ static int32_t egrfw_ctrl_check_limits(const egrfw_ctrl_cfg_t *cfg)
 static int32_t egrfw_ctrl_check_timing(const egrfw_ctrl_cfg_t *cfg)
 {
     const float pos_ts = (float)cfg->pos_divider * cfg->current_loop.ts_s;
-    if (!egrfw_ts_match(cfg->cascade.ts_s, pos_ts)) {
+    if (EGRFW_CASCADE && !egrfw_ts_match(cfg->cascade.ts_s, pos_ts)) {
         return EGRFW_BAD(egrfw_ctrl_cfg_t, cascade.ts_s);
     }
-    if (!egrfw_ts_match(cfg->proposed.ts_s, pos_ts)) {
+    if (EGRFW_PROPOSED && !egrfw_ts_match(cfg->proposed.ts_s, pos_ts)) {
         return EGRFW_BAD(egrfw_ctrl_cfg_t, proposed.ts_s);
     }
     if (!egrfw_ts_match(cfg->precision.hw.ts_s, pos_ts)) {
@@ -105,10 +111,10 @@ static int32_t egrfw_ctrl_check_timing(const egrfw_ctrl_cfg_t *cfg)
 static int32_t egrfw_ctrl_init_blocks(egrfw_ctrl_t *c, const egrfw_ctrl_cfg_t *cfg)
 {
     int32_t r = EGRFW_IN(egrfw_ctrl_cfg_t, current_loop, egrfw_current_loop_init(&c->cl, &cfg->current_loop));
-    if (r == EGRFW_OK) {
+    if (r == EGRFW_OK && EGRFW_CASCADE) {
         r = EGRFW_IN(egrfw_ctrl_cfg_t, cascade, egrfw_cascade_init(&c->cas, &cfg->cascade));
     }
-    if (r == EGRFW_OK) {
+    if (r == EGRFW_OK && EGRFW_PROPOSED) {
         r = EGRFW_IN(egrfw_ctrl_cfg_t, proposed, egrfw_proposed_init(&c->prop, &cfg->proposed));
     }
     if (r == EGRFW_OK) {
@@ -178,8 +184,12 @@ static void egrfw_ctrl_publish(egrfw_ctrl_t *c, float i_ref_A, const egrfw_outpu
 static void egrfw_ctrl_reset_loops(egrfw_ctrl_t *c)
 {
     egrfw_current_loop_reset(&c->cl);
-    egrfw_cascade_reset(&c->cas);
-    egrfw_proposed_reset(&c->prop);
+    if (EGRFW_CASCADE) {
+        egrfw_cascade_reset(&c->cas);
+    }
+    if (EGRFW_PROPOSED) {
+        egrfw_proposed_reset(&c->prop);
+    }
     egrfw_precision_reset(&c->prec);
     if (EGRFW_ETB_PID) {
         egrfw_etb_pid_reset(&c->etb);
@@ -209,7 +219,7 @@ void egrfw_ctrl_reset(egrfw_ctrl_t *c)
     c->enabled = 0u;
     c->suspended = 0u;
     c->sp_invalid = 0u;
-    c->tlm.ki_eff = egrfw_proposed_ki_eff(&c->prop);
+    c->tlm.ki_eff = EGRFW_PROPOSED ? egrfw_proposed_ki_eff(&c->prop) : 0.0f;
     c->tlm.in_band = 0u;
     c->tlm.setpoint_fw_pct = c->setpoint_pct;
     c->tlm.pos_fw_pct = c->pos_pct;
@@ -220,7 +230,7 @@ void egrfw_ctrl_reset(egrfw_ctrl_t *c)
 
 int egrfw_ctrl_set_mode(egrfw_ctrl_t *c, uint8_t mode)
 {
-    if (mode >= EGRFW_MODE_COUNT || (!EGRFW_ETB_PID && mode == EGRFW_MODE_ETB_PID)) {
+    if (!egrfw_ctrl_mode_built(mode)) {
         return EGRFW_ERR_MODE;
     }
     if (mode != c->mode) {
@@ -402,7 +412,7 @@ static uint8_t egrfw_ctrl_end_stop(const egrfw_ctrl_t *c, float sp)
 /* The active position controller's current reference. */
 static void egrfw_ctrl_controller(egrfw_ctrl_t *c, const egrfw_inputs_t *in, float sp)
 {
-    if (c->mode == EGRFW_MODE_CONVENTIONAL) {
+    if (EGRFW_CASCADE && c->mode == EGRFW_MODE_CONVENTIONAL) {
         /* the cascade's spring feed-forward is the proposed block's opening table */
         c->ff_A = c->cfg->cascade.ff_enable ? egrfw_table_eval(&c->cfg->proposed.ff_open, sp) : 0.0f;
         c->i_ref_pos_A = egrfw_cascade_step(&c->cas, sp, c->pos_pct, in->speed_radps, c->ff_A);
@@ -413,7 +423,7 @@ static void egrfw_ctrl_controller(egrfw_ctrl_t *c, const egrfw_inputs_t *in, flo
     } else if (EGRFW_ETB_PID && c->mode == EGRFW_MODE_ETB_PID) {
         /* duty, not current: the bridge takes it through egrfw_etb_pid_clamp every tick */
         (void)egrfw_etb_pid_step(&c->etb, sp, c->pos_pct, in->vbat_V);
-    } else {
+    } else if (EGRFW_PROPOSED) {
         c->i_ref_pos_A = egrfw_proposed_step(&c->prop, sp, c->pos_pct);
         c->ff_A = egrfw_proposed_ff(&c->prop);
         c->tlm.ki_eff = egrfw_proposed_ki_eff(&c->prop);
@@ -427,8 +437,12 @@ static void egrfw_ctrl_position_task(egrfw_ctrl_t *c, const egrfw_inputs_t *in)
     const float sp = egrfw_ctrl_setpoint(c);
     const uint8_t stop = egrfw_ctrl_end_stop(c, sp);
     if (stop != c->stop) {
-        egrfw_cascade_reset(&c->cas);
-        egrfw_proposed_reset(&c->prop);
+        if (EGRFW_CASCADE) {
+            egrfw_cascade_reset(&c->cas);
+        }
+        if (EGRFW_PROPOSED) {
+            egrfw_proposed_reset(&c->prop);
+        }
         egrfw_precision_reset(&c->prec);
         c->stop = stop;
     }

@@ -2,7 +2,7 @@
  * egrfw_ctrl_cfg_t, included where such an object is defined (ctrl_defaults.c, and the
  * target image's calibration). Unnamed fields and table entries are 0. */
 {
-    .mode = EGRFW_MODE_PROPOSED,
+    .mode = EGRFW_MODE_DEFAULT,  /* proposed; precision where proposed is not built (egrfw/ctrl.h) */
     .adc_at_0pct = 12u,
     .adc_at_100pct = 1012u,
     .pos_divider = 10u,

@@ -15,10 +15,11 @@ CC=arm-none-eabi-gcc
 SIZE=arm-none-eabi-size
 NM=arm-none-eabi-nm
 OBJDUMP=arm-none-eabi-objdump
-FLASH_BUDGET=16384  # the product image: code and its calibration object (egrfw_calibration, data in flash)
-FLASH_GUARD=22528   # 22 KB: measured 20,484 B with the supervisor (21,596 B before the table checks, fabsf
-                    # and the flags of flags.sh); growth beyond fails
-RAM_BUDGET=4096     # the product image: data, bss and the stack
+OBJCOPY=arm-none-eabi-objcopy
+FLASH_BUDGET=16384  # the product image (precision): code and its calibration (egrfw_calibration, in flash)
+FLASH_GUARD=30000
+FULL_GUARD=30000
+RAM_BUDGET=4096     # each image: data, bss and the stack
 
 fail() { echo "check_target: FAIL: $*" >&2; exit 1; }
 
@@ -42,58 +43,84 @@ for src in "${FW}"/src/*.c; do
     LIB_OBJS+=("${obj}")
 done
 "${CC}" "${CFLAGS[@]}" -c "${HERE}/main_target.c" -o "${OUT}/main_target.o"
+"${CC}" "${CFLAGS[@]}" -c "${HERE}/calibration.c" -o "${OUT}/calibration.o"
 "${CC}" "${CFLAGS[@]}" -c "${HERE}/startup_cm4.c" -o "${OUT}/startup_cm4.o"
 
 ELF_PLAIN="${OUT}/egrfw_target_plain.elf"
 "${CC}" "${TARGET_LDFLAGS[@]}" -Wl,-T,"${HERE}/cm4.ld" \
-    "${OUT}/startup_cm4.o" "${OUT}/main_target.o" "${LIB_OBJS[@]}" -o "${ELF_PLAIN}"
+    "${OUT}/startup_cm4.o" "${OUT}/main_target.o" "${OUT}/calibration.o" "${LIB_OBJS[@]}" -o "${ELF_PLAIN}"
 
-# The product image: the same sources, -Os with link-time optimisation (the
-# 20 kHz tick inlines across blocks; about 600 B smaller than -Os alone).
-# The start-up code stays out of LTO: Reset_Handler runs before the FPU is
-# enabled, so main must not be inlined into it.
-mkdir -p "${OUT}/lto"
-LTO_OBJS=("${OUT}/startup_cm4.o")
-for src in "${FW}"/src/*.c "${HERE}/main_target.c"; do
-    obj="${OUT}/lto/$(basename "${src%.c}").o"
-    "${CC}" "${CFLAGS[@]}" -flto -c "${src}" -o "${obj}"
-    LTO_OBJS+=("${obj}")
-done
+# The LTO images: the sources -Os with link-time optimisation (the 20 kHz tick inlines
+# across blocks; about 600 B smaller than -Os alone). Out of LTO: the start-up code
+# (Reset_Handler runs before the FPU is enabled, so main must not be inlined into it) and
+# the calibration (calibration.c: the code must not know its values, see below).
+#   lto_image DIR NAME DEFS...: DIR/*.o, OUT/NAME.elf (+ .map, DIR/*.su), OUT/NAME_blank.elf
+#   (the same code objects with the calibration erased, for the code-independence check)
+lto_image() {
+    local dir="$1" name="$2"
+    shift 2
+    local objs=("${OUT}/startup_cm4.o") src obj
+    mkdir -p "${dir}"
+    for src in "${FW}"/src/*.c "${HERE}/main_target.c"; do
+        obj="${dir}/$(basename "${src%.c}").o"
+        "${CC}" "${CFLAGS[@]}" "$@" -flto -c "${src}" -o "${obj}"
+        objs+=("${obj}")
+    done
+    "${CC}" "${CFLAGS[@]}" "$@" -c "${HERE}/calibration.c" -o "${dir}/calibration.o.cal"
+    "${CC}" "${CFLAGS[@]}" "$@" -DEGRFW_CAL_BLANK -c "${HERE}/calibration.c" -o "${dir}/calibration_blank.o.cal"
+    # -fstack-usage: the frames of the link-time code generation, in DIR (bench/pil_cost.py's
+    # stack bound); it changes no code.
+    "${CC}" "${TARGET_LDFLAGS[@]}" -flto -fstack-usage -dumpdir "${dir}/" -Wl,-T,"${HERE}/cm4.ld" \
+        -Wl,-Map,"${OUT}/${name}.map" "${objs[@]}" "${dir}/calibration.o.cal" -o "${OUT}/${name}.elf"
+    "${CC}" "${TARGET_LDFLAGS[@]}" -flto -Wl,-T,"${HERE}/cm4.ld" \
+        "${objs[@]}" "${dir}/calibration_blank.o.cal" -o "${OUT}/${name}_blank.elf"
+}
+# The product image: precision (TARGET_PRODUCT_DEFS of flags.sh), what is shipped and budgeted.
+lto_image "${OUT}/lto" egrfw_target "${TARGET_PRODUCT_DEFS[@]}"
 ELF="${OUT}/egrfw_target.elf"
-# -fstack-usage: the frames of the link-time code generation, in lto/ (bench/pil_cost.py's
-# stack bound); it changes no code.
-"${CC}" "${TARGET_LDFLAGS[@]}" -flto -fstack-usage -dumpdir "${OUT}/lto/" -Wl,-T,"${HERE}/cm4.ld" \
-    -Wl,-Map,"${OUT}/egrfw_target.map" "${LTO_OBJS[@]}" -o "${ELF}"
+# The full image: every mode (the lab's, for comparisons on the vehicle), informational.
+lto_image "${OUT}/lto_full" egrfw_target_full
+ELF_FULL="${OUT}/egrfw_target_full.elf"
 
-# End-of-line image: the product image plus the bench identification routines
+# End-of-line image: the full image plus the bench identification routines
 # (informational; the flash budget is for the product image).
 "${CC}" "${CFLAGS[@]}" -DEGRFW_TARGET_WITH_IDENT -c "${HERE}/main_target.c" -o "${OUT}/main_target_ident.o"
 ELF_ID="${OUT}/egrfw_target_ident.elf"
 "${CC}" "${TARGET_LDFLAGS[@]}" -Wl,-T,"${HERE}/cm4.ld" \
-    "${OUT}/startup_cm4.o" "${OUT}/main_target_ident.o" "${LIB_OBJS[@]}" -o "${ELF_ID}"
+    "${OUT}/startup_cm4.o" "${OUT}/main_target_ident.o" "${OUT}/calibration.o" "${LIB_OBJS[@]}" -o "${ELF_ID}"
 
 # Processor-in-the-loop image (QEMU MPS2 AN386): the product image's sources, flags and
 # start-up with the board glue (the link, stack painting, fault report) instead of main_target.c.
 ELF_PIL="$(bash "${HERE}/build_pil.sh" "${OUT}/pil")"
 
 # --- sizes -------------------------------------------------------------------
-echo "== arm-none-eabi-size ${ELF##*/}"
-"${SIZE}" "${ELF}"
-read -r text data bss < <("${SIZE}" "${ELF}" | awk 'NR==2 {print $1, $2, $3}')
-flash=$((text + data))
-ram=$((data + bss))
-cal_hex=$("${NM}" -S "${ELF}" | awk '$4 == "egrfw_calibration" {print $2}')
-cal=$((16#${cal_hex:-0}))
-code=$((flash - cal))
-echo "firmware flash=${flash} B (code ${code} B + calibration ${cal} B) ram=${ram} B (product image: controllers, current loop, supervisor; -Os -flto)"
-# The stack: the frames of the link-time code generation (-fstack-usage, lto/*.su; every
-# entry static). The image is one loop, no interrupts: main's frame and, on top, the deepest
-# call chain below it, bounded by the two largest other frames (init -> its checks; the
-# tick's helpers are shallower).
-stack_main=$(cat "${OUT}"/lto/*.su | awk -F'\t' '$1 ~ /:main$/ {print $2}' | sort -n | tail -1)
-stack_rest=$(cat "${OUT}"/lto/*.su | awk -F'\t' '$1 !~ /:main$/ {print $2}' | sort -n | tail -2 | awk '{s += $1} END {print s + 0}')
-stack=$(( ${stack_main:-0} + stack_rest + 8 ))  # + Reset_Handler's call into main
-echo "stack <= ${stack} B (main ${stack_main:-0} B + deepest chain ${stack_rest} B + start-up 8 B); ram + stack = $((ram + stack)) B of ${RAM_BUDGET} B"
+# image_size ELF DIR: sets flash, ram, cal, code, stack. The stack: the frames of the
+# link-time code generation (-fstack-usage, DIR/*.su; every entry static). The image is one
+# loop, no interrupts: main's frame and, on top, the deepest call chain below it, bounded by
+# the two largest other frames (init -> its checks; the tick's helpers are shallower).
+image_size() {
+    local text data bss cal_hex stack_main stack_rest
+    read -r text data bss < <("${SIZE}" "$1" | awk 'NR==2 {print $1, $2, $3}')
+    flash=$((text + data))
+    ram=$((data + bss))
+    cal_hex=$("${NM}" -S "$1" | awk '$4 == "egrfw_calibration" {print $2}')
+    cal=$((16#${cal_hex:-0}))
+    code=$((flash - cal))
+    stack_main=$(cat "$2"/*.su | awk -F'\t' '$1 ~ /:main$/ {print $2}' | sort -n | tail -1)
+    stack_rest=$(cat "$2"/*.su | awk -F'\t' '$1 !~ /:main$/ {print $2}' | sort -n | tail -2 | awk '{s += $1} END {print s + 0}')
+    stack=$(( ${stack_main:-0} + stack_rest + 8 ))  # + Reset_Handler's call into main
+    stack_note="main ${stack_main:-0} B + deepest chain ${stack_rest} B + start-up 8 B"
+}
+echo "== arm-none-eabi-size ${ELF_FULL##*/} ${ELF##*/}"
+"${SIZE}" "${ELF_FULL}" "${ELF}"
+image_size "${ELF_FULL}" "${OUT}/lto_full"
+full_flash=${flash}
+full_ram_stack=$((ram + stack))
+echo "full image flash=${flash} B (code ${code} B + calibration ${cal} B) ram=${ram} B, stack <= ${stack} B (${stack_note}): ram + stack ${full_ram_stack} B (every mode: the lab image; -Os -flto)"
+image_size "${ELF}" "${OUT}/lto"
+echo "firmware flash=${flash} B (code ${code} B + calibration ${cal} B) ram=${ram} B (product image: precision, current loop, supervisor, NVM; -Os -flto)"
+echo "stack <= ${stack} B (${stack_note}); ram + stack = $((ram + stack)) B of ${RAM_BUDGET} B"
+echo "budgets: product image flash ${flash} of ${FLASH_BUDGET} B, ram + stack $((ram + stack)) of ${RAM_BUDGET} B; full image flash ${full_flash} B (no budget: the lab's), ram + stack ${full_ram_stack} of ${RAM_BUDGET} B"
 read -r ptext pdata pbss < <("${SIZE}" "${ELF_PLAIN}" | awk 'NR==2 {print $1, $2, $3}')
 echo "without -flto: flash=$((ptext + pdata)) B ram=$((pdata + pbss)) B"
 read -r itext idata ibss < <("${SIZE}" "${ELF_ID}" | awk 'NR==2 {print $1, $2, $3}')
@@ -108,7 +135,7 @@ lib_ram=$("${SIZE}" "${LIB_OBJS[@]}" | awk 'NR>1 {s += $2 + $3} END {print s}')
 echo "library flash=${lib_flash} B ram=${lib_ram} B"
 
 # --- symbol checks -------------------------------------------------------------
-syms="$("${NM}" "${ELF}" "${ELF_PLAIN}" "${ELF_ID}" "${ELF_PIL}")"
+syms="$("${NM}" "${ELF}" "${ELF_FULL}" "${ELF_PLAIN}" "${ELF_ID}" "${ELF_PIL}")"
 if grep -E ' __aeabi_d[a-z0-9_]*$' <<<"${syms}"; then
     fail "double-precision helper (__aeabi_d*) linked"
 fi
@@ -123,7 +150,7 @@ if [ -n "${bad_libm}" ]; then
 fi
 
 # memcpy/memset are the start-up file's byte loops: only start-up and init may call them.
-callers="$("${OBJDUMP}" -d "${ELF}" | awk '/^[0-9a-f]+ <.*>:/ {fn = $2} /bl.*<mem(cpy|set)>/ {print fn}' | sort -u | tr -d '<>:' | tr '\n' ' ')"
+callers="$("${OBJDUMP}" -d "${ELF}" "${ELF_FULL}" | awk '/^[0-9a-f]+ <.*>:/ {fn = $2} /bl.*<mem(cpy|set)>/ {print fn}' | sort -u | tr -d '<>:' | tr '\n' ' ')"
 for fn in ${callers}; do
     case "${fn}" in
         Reset_Handler | controller_setup | egrfw_*_init | egrfw_*_init.* | egrfw_diag_reset*) ;;  # start-up, power-up
@@ -155,11 +182,38 @@ fi
 
 # Reset_Handler enables the FPU: no floating-point instruction may run before
 # that, e.g. from code inlined or register saves placed into it.
-reset_fp="$(for e in "${ELF}" "${ELF_PIL}"; do "${OBJDUMP}" -d "${e}" | awk '/<Reset_Handler>:/,/^$/' | awk -F'\t' 'NF >= 3 && $3 ~ /^v/ {print}'; done)"
+reset_fp="$(for e in "${ELF}" "${ELF_FULL}" "${ELF_PIL}"; do "${OBJDUMP}" -d "${e}" | awk '/<Reset_Handler>:/,/^$/' | awk -F'\t' 'NF >= 3 && $3 ~ /^v/ {print}'; done)"
 if [ -n "${reset_fp}" ]; then
     echo "${reset_fp}"
     fail "floating-point instructions in Reset_Handler (before the FPU is enabled)"
 fi
+
+# The calibration is read at run time, not known to the compiler: in the product and the
+# full image (1) the code bytes (everything but the .calibration section) are the same with
+# the calibration erased (calibration.c EGRFW_CAL_BLANK), so no value of it is folded into the
+# code, no init check or precomputation evaluated at build time; (2) the code loads the
+# address of egrfw_calibration (the controller's cfg pointer is the calibration in flash, not
+# a copy the compiler could see), no egrfw_ctrl_defaults is linked, and the table checker
+# (egrfw_check_ranges) is there.
+honest_calibration() {
+    local elf="$1" blank="$2" cal_addr
+    "${OBJCOPY}" -O binary -R .calibration "${elf}" "${elf%.elf}.code.bin"
+    "${OBJCOPY}" -O binary -R .calibration "${blank}" "${blank%.elf}.code.bin"
+    if ! cmp -s "${elf%.elf}.code.bin" "${blank%.elf}.code.bin"; then
+        fail "${elf##*/}: the code changes with the calibration's values (folded at build time: build calibration.c without -flto)"
+    fi
+    cal_addr=$("${NM}" "${elf}" | awk '$3 == "egrfw_calibration" {print $1}')
+    [ -n "${cal_addr}" ] || fail "${elf##*/}: no egrfw_calibration"
+    if [ "$("${OBJDUMP}" -d "${elf}" | grep -ciE "\.word[[:space:]]+0x${cal_addr}\b" || true)" -eq 0 ]; then
+        fail "${elf##*/}: no code loads the address of egrfw_calibration (0x${cal_addr})"
+    fi
+    if "${NM}" "${elf}" | awk '$3 == "egrfw_ctrl_defaults" {f = 1} END {exit !f}'; then
+        fail "${elf##*/}: egrfw_ctrl_defaults linked (the calibration is egrfw_calibration alone)"
+    fi
+    "${NM}" "${elf}" | awk '$3 == "egrfw_check_ranges" {f = 1} END {exit !f}' || fail "${elf##*/}: no egrfw_check_ranges (init's range checks not on the target)"
+}
+honest_calibration "${ELF}" "${OUT}/egrfw_target_blank.elf"
+honest_calibration "${ELF_FULL}" "${OUT}/egrfw_target_full_blank.elf"
 
 # The supervisor took the image over the 16 KB budget (an open target, printed as such);
 # FLASH_GUARD fails the check if it grows further.

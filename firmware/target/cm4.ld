@@ -10,6 +10,8 @@ _estack = ORIGIN(RAM) + LENGTH(RAM);
 SECTIONS
 {
   .isr_vector : { KEEP(*(.isr_vector)) } > FLASH
+  /* the calibration (calibration.c): at a fixed address, whatever the code's size */
+  .calibration : { . = ALIGN(4); KEEP(*(.calibration)) } > FLASH
   .text :
   {
     *(.text*)

@@ -16,3 +16,8 @@ TARGET_CFLAGS=("${TARGET_ARCH[@]}" -std=c99 -Os -fno-inline-small-functions -fno
                -DEGRFW_ETB_PID=0)  # the etb_pid peer is for the host's comparisons, not in the images
 # Linker: no C start files (startup_cm4.c is the start-up), newlib-nano, unused sections dropped.
 TARGET_LDFLAGS=("${TARGET_ARCH[@]}" -Os -nostartfiles --specs=nano.specs --specs=nosys.specs -Wl,--gc-sections)
+# The product image's variant coding (firmware/include/egrfw/ctrl.h): the shipped controller,
+# precision, with the current loop, the off/current modes, the supervisor and the NVM; the
+# cascade (conventional) and the proposed controller not compiled in. The full image (every
+# mode, the lab's) and the PIL image are built without these.
+TARGET_PRODUCT_DEFS=(-DEGRFW_CASCADE=0 -DEGRFW_PROPOSED=0)

@@ -11,16 +11,14 @@ volatile float hal_speed_radps = 0.0f;
 volatile uint8_t hal_speed_valid = 0u;
 volatile float host_setpoint_pct = 50.0f;
 volatile float host_current_ref_A = 0.0f;
-volatile uint8_t host_mode = EGRFW_MODE_PROPOSED;
+volatile uint8_t host_mode = EGRFW_MODE_DEFAULT;
 volatile float pwm_duty = 0.0f;
 volatile uint8_t pwm_enable = 0u;
 volatile uint32_t tlm_flags = 0u;
 
-/* The calibration: one const object (flash) at a fixed symbol, what an A2L points into.
- * Here the library's defaults; the controller keeps a pointer to it. */
-const egrfw_ctrl_cfg_t egrfw_calibration =
-#include "ctrl_defaults.inc"
-;
+/* The calibration: one const object in flash (calibration.c, built without link-time
+ * optimisation: its values are unknown here); the controller keeps a pointer to it. */
+extern const egrfw_ctrl_cfg_t egrfw_calibration;
 
 static egrfw_ctrl_t ctrl;
 #ifdef EGRFW_TARGET_WITH_IDENT

@@ -3,7 +3,8 @@
 Both from the sources, flags (firmware/target/flags.sh), start-up and linker script of the
 product image of firmware/target/check_target.sh, plus -g (debug sections only: the code and the
 addresses are the same):
-- the product image (link-time optimisation, as check_target.sh builds it): its symbol table
+- the product image (precision: TARGET_PRODUCT_DEFS; link-time optimisation, the calibration
+  out of it, as check_target.sh builds it): its symbol table
   gives the addresses of `egrfw_calibration` and `ctrl`;
 - the layout image (the same without -flto): its DWARF gives a2ltool every member's type, size
   and offset. GCC's link-time debug information refers a global's location to its compile-time
@@ -54,7 +55,13 @@ def build_image(out_dir: Path, lto: bool = True, debug: bool = True) -> Path:
     fw = firmware_dir()
     tgt = fw / "target"
     g = ["-g"] if debug else []
-    cflags = [*_target_flags(fw, "TARGET_CFLAGS"), *g, f"-I{fw / 'include'}", f"-I{fw / 'src'}"]
+    cflags = [
+        *_target_flags(fw, "TARGET_CFLAGS"),
+        *_target_flags(fw, "TARGET_PRODUCT_DEFS"),
+        *g,
+        f"-I{fw / 'include'}",
+        f"-I{fw / 'src'}",
+    ]
     ldflags = _target_flags(fw, "TARGET_LDFLAGS")
     obj = out_dir / (("a2l_obj_lto" if lto else "a2l_obj") + ("" if debug else "_nodebug"))
     flto = ["-flto"] if lto else []
@@ -65,6 +72,9 @@ def build_image(out_dir: Path, lto: bool = True, debug: bool = True) -> Path:
         o = obj / (src.stem + ".o")
         jobs.append([CC, *cflags, *flto, "-c", str(src), "-o", str(o)])  # the start-up stays out of LTO
         objs.append(str(o))
+    # the calibration out of LTO, as check_target.sh builds it (the code must not know its values)
+    jobs.append([CC, *cflags, "-c", str(tgt / "calibration.c"), "-o", str(obj / "calibration.o")])
+    objs.append(str(obj / "calibration.o"))
     with ThreadPoolExecutor(max_workers=os.cpu_count() or 2) as pool:
         list(pool.map(_run, jobs))
     elf = out_dir / (("egrfw_target" if lto else "egrfw_target_layout") + ("" if debug else "_nodebug") + ".elf")

@@ -47,12 +47,31 @@
 /* the rusEFI-style peer: duty straight from a position PID (egrfw/etb_pid.h) */
 #define EGRFW_MODE_ETB_PID 5
 #define EGRFW_MODE_COUNT 6
+/* The modes compiled in (bit per mode), and the calibration's default mode: proposed where
+ * it is built, else precision (egrfw_ctrl_defaults and the images' calibration). */
+#define EGRFW_MODES_BUILT                                                                    \
+    ((1u << EGRFW_MODE_OFF) | (1u << EGRFW_MODE_CURRENT) | (1u << EGRFW_MODE_PRECISION) |     \
+     (EGRFW_CASCADE ? 1u << EGRFW_MODE_CONVENTIONAL : 0u) | (EGRFW_PROPOSED ? 1u << EGRFW_MODE_PROPOSED : 0u) | \
+     (EGRFW_ETB_PID ? 1u << EGRFW_MODE_ETB_PID : 0u))
+#define EGRFW_MODE_DEFAULT (EGRFW_PROPOSED ? EGRFW_MODE_PROPOSED : EGRFW_MODE_PRECISION)
 
 /* EGRFW_ETB_PID 1 (host builds, the default): the etb_pid mode is compiled in; 0 (the
  * product image, firmware/target/flags.sh: a peer to compare with is no product code): it
  * is not, init refuses it as cfg.mode and set_mode as a mode (the cfg keeps its etb part). */
 #ifndef EGRFW_ETB_PID
 #define EGRFW_ETB_PID 1
+#endif
+/* The controllers compiled in (variant coding; 1, the default: every mode, the full image of
+ * the host and the lab; the product image, firmware/target/flags.sh TARGET_PRODUCT_DEFS, has
+ * 0 for both: precision, the current loop and the off/current modes, the supervisor, the NVM).
+ * EGRFW_CASCADE: the conventional mode (cascade), EGRFW_PROPOSED: the proposed mode. A mode
+ * not compiled in is refused by init as cfg.mode (EGRFW_BAD(egrfw_ctrl_cfg_t, mode)) and by
+ * set_mode; the calibration keeps its layout (the block's part is not checked, not read). */
+#ifndef EGRFW_CASCADE
+#define EGRFW_CASCADE 1
+#endif
+#ifndef EGRFW_PROPOSED
+#define EGRFW_PROPOSED 1
 #endif
 
 /* Flag bits (egrfw_ctrl_t.flags, telemetry flags). */
