@@ -8,6 +8,12 @@
     (((uint32_t)1u << EGRFW_DTC_POS_LOW) | ((uint32_t)1u << EGRFW_DTC_POS_HIGH) |             \
      ((uint32_t)1u << EGRFW_DTC_POS_STUCK) | ((uint32_t)1u << EGRFW_DTC_POS_ERRATIC))
 
+/* the modes compiled in, a bit per mode (EGRFW_CASCADE, EGRFW_PROPOSED, EGRFW_ETB_PID of egrfw/ctrl.h) */
+#define EGRFW_MODES_BUILT                                                                    \
+    ((1u << EGRFW_MODE_OFF) | (1u << EGRFW_MODE_CURRENT) | (1u << EGRFW_MODE_PRECISION) |     \
+     (EGRFW_CASCADE ? 1u << EGRFW_MODE_CONVENTIONAL : 0u) |                                  \
+     (EGRFW_PROPOSED ? 1u << EGRFW_MODE_PROPOSED : 0u) | (EGRFW_ETB_PID ? 1u << EGRFW_MODE_ETB_PID : 0u))
+
 #define CTRL_OFF(f) ((uint16_t)offsetof(egrfw_ctrl_cfg_t, f))
 
 static const egrfw_range_t ctrl_ranges[] = {
@@ -21,7 +27,7 @@ static const egrfw_range_t ctrl_ranges[] = {
     {CTRL_OFF(stop_band_pct), 0u, EGRFW_V_0, EGRFW_V_1},
 };
 
-/* 1 if mode is compiled into this build (EGRFW_MODES_BUILT, egrfw/ctrl.h) */
+/* 1 if mode is compiled into this build */
 static uint8_t egrfw_ctrl_mode_built(uint8_t mode)
 {
     return (uint8_t)(mode < EGRFW_MODE_COUNT && ((EGRFW_MODES_BUILT >> mode) & 1u) != 0u);

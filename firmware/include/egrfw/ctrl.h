@@ -47,12 +47,8 @@
 /* the rusEFI-style peer: duty straight from a position PID (egrfw/etb_pid.h) */
 #define EGRFW_MODE_ETB_PID 5
 #define EGRFW_MODE_COUNT 6
-/* The modes compiled in (bit per mode), and the calibration's default mode: proposed where
- * it is built, else precision (egrfw_ctrl_defaults and the images' calibration). */
-#define EGRFW_MODES_BUILT                                                                    \
-    ((1u << EGRFW_MODE_OFF) | (1u << EGRFW_MODE_CURRENT) | (1u << EGRFW_MODE_PRECISION) |     \
-     (EGRFW_CASCADE ? 1u << EGRFW_MODE_CONVENTIONAL : 0u) | (EGRFW_PROPOSED ? 1u << EGRFW_MODE_PROPOSED : 0u) | \
-     (EGRFW_ETB_PID ? 1u << EGRFW_MODE_ETB_PID : 0u))
+/* The calibration's default mode: proposed where it is built, else precision
+ * (egrfw_ctrl_defaults and the images' calibration). */
 #define EGRFW_MODE_DEFAULT (EGRFW_PROPOSED ? EGRFW_MODE_PROPOSED : EGRFW_MODE_PRECISION)
 
 /* EGRFW_ETB_PID 1 (host builds, the default): the etb_pid mode is compiled in; 0 (the
