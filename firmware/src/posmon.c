@@ -1,6 +1,18 @@
 #include "egrfw/posmon.h"
 #include "egrfw_util.h"
 #include "diag_util.h"
+#include "egrfw_check.h"
+
+#define PM_OFF(f) ((uint16_t)offsetof(egrfw_posmon_cfg_t, f))
+
+static const egrfw_range_t posmon_ranges[] = {
+    {PM_OFF(adc_max), EGRFW_U16 | EGRFW_LO_FIELD | EGRFW_LO_OPEN, EGRFW_AT(egrfw_posmon_cfg_t, adc_min, 2u), EGRFW_V_1E6},
+    {PM_OFF(jump_counts), EGRFW_U16, EGRFW_V_1, EGRFW_V_1E6},
+    {PM_OFF(still_n), EGRFW_U16, EGRFW_V_1, EGRFW_V_1E6},
+    {PM_OFF(stuck_pct), EGRFW_LO_OPEN, EGRFW_V_0, EGRFW_V_BIG},
+    {PM_OFF(pct_per_Vs_min), EGRFW_LO_OPEN, EGRFW_V_0, EGRFW_V_BIG},
+    {PM_OFF(stuck_i_min_A), 0u, EGRFW_V_0, EGRFW_V_BIG},
+};
 
 static int32_t egrfw_posmon_debouncers(egrfw_posmon_t *m, const egrfw_posmon_cfg_t *cfg)
 {
@@ -21,24 +33,9 @@ static int32_t egrfw_posmon_debouncers(egrfw_posmon_t *m, const egrfw_posmon_cfg
 
 int32_t egrfw_posmon_init(egrfw_posmon_t *m, const egrfw_posmon_cfg_t *cfg)
 {
-    int32_t r;
-    if (!(cfg->adc_min < cfg->adc_max)) {
-        return EGRFW_BAD(egrfw_posmon_cfg_t, adc_max);
-    }
-    if (cfg->jump_counts < 1u) {
-        return EGRFW_BAD(egrfw_posmon_cfg_t, jump_counts);
-    }
-    if (cfg->still_n < 1u) {
-        return EGRFW_BAD(egrfw_posmon_cfg_t, still_n);
-    }
-    if (!egrfw_is_pos(cfg->stuck_pct)) {
-        return EGRFW_BAD(egrfw_posmon_cfg_t, stuck_pct);
-    }
-    if (!egrfw_is_pos(cfg->pct_per_Vs_min)) {
-        return EGRFW_BAD(egrfw_posmon_cfg_t, pct_per_Vs_min);
-    }
-    if (!egrfw_is_nonneg(cfg->stuck_i_min_A)) {
-        return EGRFW_BAD(egrfw_posmon_cfg_t, stuck_i_min_A);
+    int32_t r = egrfw_check_ranges(cfg, posmon_ranges, EGRFW_NROWS(posmon_ranges));
+    if (r != EGRFW_OK) {
+        return r;
     }
     r = egrfw_posmon_debouncers(m, cfg);
     if (r != EGRFW_OK) {
