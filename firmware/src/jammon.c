@@ -1,25 +1,23 @@
 #include "egrfw/jammon.h"
 #include "egrfw_util.h"
+#include "egrfw_check.h"
+
+#define JAM_OFF(f) ((uint16_t)offsetof(egrfw_jammon_cfg_t, f))
+
+static const egrfw_range_t jammon_ranges[] = {
+    {JAM_OFF(i_frac), 0u, EGRFW_V_1E_3, EGRFW_V_1},
+    {JAM_OFF(back_frac), 0u, EGRFW_V_0, EGRFW_V_1},
+    {JAM_OFF(move_counts), EGRFW_U16, EGRFW_V_1, EGRFW_V_1E6},
+    {JAM_OFF(stall_n), EGRFW_U16, EGRFW_V_1, EGRFW_V_1E6},
+    {JAM_OFF(push_n), EGRFW_U16, EGRFW_V_1, EGRFW_V_1E6},
+    {JAM_OFF(retries), EGRFW_U8, 1u, 255u},
+};
 
 int32_t egrfw_jammon_init(egrfw_jammon_t *m, const egrfw_jammon_cfg_t *cfg)
 {
-    if (!egrfw_in_range(cfg->i_frac, 1.0e-3f, 1.0f)) {
-        return EGRFW_BAD(egrfw_jammon_cfg_t, i_frac);
-    }
-    if (!egrfw_in_range(cfg->back_frac, 0.0f, 1.0f)) {
-        return EGRFW_BAD(egrfw_jammon_cfg_t, back_frac);
-    }
-    if (cfg->move_counts < 1u) {
-        return EGRFW_BAD(egrfw_jammon_cfg_t, move_counts);
-    }
-    if (cfg->stall_n < 1u) {
-        return EGRFW_BAD(egrfw_jammon_cfg_t, stall_n);
-    }
-    if (cfg->push_n < 1u) {
-        return EGRFW_BAD(egrfw_jammon_cfg_t, push_n);
-    }
-    if (cfg->retries < 1u) {
-        return EGRFW_BAD(egrfw_jammon_cfg_t, retries);
+    const int32_t r = egrfw_check_ranges(cfg, jammon_ranges, EGRFW_NROWS(jammon_ranges));
+    if (r != EGRFW_OK) {
+        return r;
     }
     m->cfg = cfg;
     egrfw_jammon_reset(m);

@@ -1,44 +1,25 @@
 #include "egrfw/supplymon.h"
 #include "egrfw_util.h"
 #include "diag_util.h"
+#include "egrfw_check.h"
 
-static int32_t egrfw_supplymon_check(const egrfw_supplymon_cfg_t *c)
-{
-    if (!egrfw_is_pos(c->under_V)) {
-        return EGRFW_BAD(egrfw_supplymon_cfg_t, under_V);
-    }
-    if (!egrfw_isfinite(c->under_resume_V) || !(c->under_resume_V > c->under_V)) {
-        return EGRFW_BAD(egrfw_supplymon_cfg_t, under_resume_V);
-    }
-    if (!egrfw_isfinite(c->over_resume_V) || !(c->over_resume_V > c->under_resume_V)) {
-        return EGRFW_BAD(egrfw_supplymon_cfg_t, over_resume_V);
-    }
-    if (!egrfw_in_range(c->over_V, c->over_resume_V, 60.0f) || !(c->over_V > c->over_resume_V)) {
-        return EGRFW_BAD(egrfw_supplymon_cfg_t, over_V);
-    }
-    return EGRFW_OK;
-}
+#define SUP_OFF(f) ((uint16_t)offsetof(egrfw_supplymon_cfg_t, f))
+#define SUP_AT(f) EGRFW_AT(egrfw_supplymon_cfg_t, f, 4u)
 
-static int32_t egrfw_supplymon_check2(const egrfw_supplymon_cfg_t *c)
-{
-    if (!egrfw_isfinite(c->perf_min_V)) {
-        return EGRFW_BAD(egrfw_supplymon_cfg_t, perf_min_V);
-    }
-    if (!egrfw_isfinite(c->suppress_V)) {
-        return EGRFW_BAD(egrfw_supplymon_cfg_t, suppress_V);
-    }
-    if (c->resume_n < 1u) {
-        return EGRFW_BAD(egrfw_supplymon_cfg_t, resume_n);
-    }
-    return EGRFW_OK;
-}
+/* in the order of the hysteresis: under < under_resume < over_resume < over <= 60 V */
+static const egrfw_range_t supplymon_ranges[] = {
+    {SUP_OFF(under_V), EGRFW_LO_OPEN, EGRFW_V_0, EGRFW_V_BIG},
+    {SUP_OFF(under_resume_V), EGRFW_LO_OPEN | EGRFW_LO_FIELD, SUP_AT(under_V), EGRFW_V_BIG},
+    {SUP_OFF(over_resume_V), EGRFW_LO_OPEN | EGRFW_LO_FIELD, SUP_AT(under_resume_V), EGRFW_V_BIG},
+    {SUP_OFF(over_V), EGRFW_LO_OPEN | EGRFW_LO_FIELD, SUP_AT(over_resume_V), EGRFW_V_60},
+    {SUP_OFF(perf_min_V), 0u, EGRFW_V_NBIG, EGRFW_V_BIG},
+    {SUP_OFF(suppress_V), 0u, EGRFW_V_NBIG, EGRFW_V_BIG},
+    {SUP_OFF(resume_n), EGRFW_U16, EGRFW_V_1, EGRFW_V_1E6},
+};
 
 int32_t egrfw_supplymon_init(egrfw_supplymon_t *m, const egrfw_supplymon_cfg_t *cfg)
 {
-    int32_t r = egrfw_supplymon_check(cfg);
-    if (r == EGRFW_OK) {
-        r = egrfw_supplymon_check2(cfg);
-    }
+    int32_t r = egrfw_check_ranges(cfg, supplymon_ranges, EGRFW_NROWS(supplymon_ranges));
     if (r == EGRFW_OK) {
         r = egrfw_sub_bad(egrfw_debounce_init(&m->low, &cfg->low_deb), offsetof(egrfw_supplymon_cfg_t, low_deb));
     }
