@@ -1,19 +1,21 @@
 #include "egrfw/clean.h"
 #include "egrfw_util.h"
+#include "egrfw_check.h"
+
+#define CL_OFF(f) ((uint16_t)offsetof(egrfw_clean_cfg_t, f))
+
+static const egrfw_range_t clean_ranges[] = {
+    {CL_OFF(low_pct), 0u, EGRFW_V_NBIG, EGRFW_V_BIG},
+    {CL_OFF(high_pct), EGRFW_LO_OPEN | EGRFW_LO_FIELD, EGRFW_AT(egrfw_clean_cfg_t, low_pct, 4u), EGRFW_V_BIG},
+    {CL_OFF(dwell_n), EGRFW_U16, EGRFW_V_1, EGRFW_V_1E6},
+    {CL_OFF(strokes), EGRFW_U8, 1u, 255u},
+};
 
 int32_t egrfw_clean_init(egrfw_clean_t *m, const egrfw_clean_cfg_t *cfg)
 {
-    if (!egrfw_isfinite(cfg->low_pct)) {
-        return EGRFW_BAD(egrfw_clean_cfg_t, low_pct);
-    }
-    if (!egrfw_isfinite(cfg->high_pct) || !(cfg->high_pct > cfg->low_pct)) {
-        return EGRFW_BAD(egrfw_clean_cfg_t, high_pct);
-    }
-    if (cfg->dwell_n < 1u) {
-        return EGRFW_BAD(egrfw_clean_cfg_t, dwell_n);
-    }
-    if (cfg->strokes < 1u) {
-        return EGRFW_BAD(egrfw_clean_cfg_t, strokes);
+    const int32_t r = egrfw_check_ranges(cfg, clean_ranges, EGRFW_NROWS(clean_ranges));
+    if (r != EGRFW_OK) {
+        return r;
     }
     m->cfg = cfg;
     egrfw_clean_reset(m);

@@ -1,49 +1,27 @@
 #include "egrfw/endstop.h"
 #include "egrfw_util.h"
 #include "diag_util.h"
+#include "egrfw_check.h"
 
-static int32_t egrfw_endstop_check2(const egrfw_endstop_cfg_t *cfg);
+#define ES_OFF(f) ((uint16_t)offsetof(egrfw_endstop_cfg_t, f))
+#define ES_AT(f, size) EGRFW_AT(egrfw_endstop_cfg_t, f, size)
 
-static int32_t egrfw_endstop_check(const egrfw_endstop_cfg_t *cfg)
-{
-    if (cfg->closed_max < cfg->closed_min) {
-        return EGRFW_BAD(egrfw_endstop_cfg_t, closed_max);
-    }
-    if (cfg->open_min <= cfg->closed_max) {
-        return EGRFW_BAD(egrfw_endstop_cfg_t, open_min);
-    }
-    if (cfg->open_max < cfg->open_min) {
-        return EGRFW_BAD(egrfw_endstop_cfg_t, open_max);
-    }
-    if (cfg->still_n < 1u) {
-        return EGRFW_BAD(egrfw_endstop_cfg_t, still_n);
-    }
-    return egrfw_endstop_check2(cfg);
-}
-
-static int32_t egrfw_endstop_check2(const egrfw_endstop_cfg_t *cfg)
-{
-    if (!egrfw_isfinite(cfg->park_pct)) {
-        return EGRFW_BAD(egrfw_endstop_cfg_t, park_pct);
-    }
-    if (!egrfw_isfinite(cfg->open_pct) || !(cfg->open_pct > cfg->park_pct)) {
-        return EGRFW_BAD(egrfw_endstop_cfg_t, open_pct);
-    }
-    if (!egrfw_isfinite(cfg->park_max_A)) {
-        return EGRFW_BAD(egrfw_endstop_cfg_t, park_max_A);
-    }
-    if (!egrfw_isfinite(cfg->hold_min_A)) {
-        return EGRFW_BAD(egrfw_endstop_cfg_t, hold_min_A);
-    }
-    if (!egrfw_in_range(cfg->learn, 1.0e-6f, 1.0f)) {
-        return EGRFW_BAD(egrfw_endstop_cfg_t, learn);
-    }
-    return EGRFW_OK;
-}
+/* the learning limits in order: closed_min <= closed_max < open_min <= open_max */
+static const egrfw_range_t endstop_ranges[] = {
+    {ES_OFF(closed_max), EGRFW_U16 | EGRFW_LO_FIELD, ES_AT(closed_min, 2u), EGRFW_V_1E6},
+    {ES_OFF(open_min), EGRFW_U16 | EGRFW_LO_FIELD | EGRFW_LO_OPEN, ES_AT(closed_max, 2u), EGRFW_V_1E6},
+    {ES_OFF(open_max), EGRFW_U16 | EGRFW_LO_FIELD, ES_AT(open_min, 2u), EGRFW_V_1E6},
+    {ES_OFF(still_n), EGRFW_U16, EGRFW_V_1, EGRFW_V_1E6},
+    {ES_OFF(park_pct), 0u, EGRFW_V_NBIG, EGRFW_V_BIG},
+    {ES_OFF(open_pct), EGRFW_LO_OPEN | EGRFW_LO_FIELD, ES_AT(park_pct, 4u), EGRFW_V_BIG},
+    {ES_OFF(park_max_A), 0u, EGRFW_V_NBIG, EGRFW_V_BIG},
+    {ES_OFF(hold_min_A), 0u, EGRFW_V_NBIG, EGRFW_V_BIG},
+    {ES_OFF(learn), 0u, EGRFW_V_1E_6, EGRFW_V_1},
+};
 
 int32_t egrfw_endstop_init(egrfw_endstop_t *m, const egrfw_endstop_cfg_t *cfg)
 {
-    const int32_t r = egrfw_endstop_check(cfg);
+    const int32_t r = egrfw_check_ranges(cfg, endstop_ranges, EGRFW_NROWS(endstop_ranges));
     if (r != EGRFW_OK) {
         return r;
     }

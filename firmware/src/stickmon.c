@@ -1,29 +1,25 @@
 #include "egrfw/stickmon.h"
 #include "egrfw_util.h"
 #include "diag_util.h"
+#include "egrfw_check.h"
+
+#define STK_OFF(f) ((uint16_t)offsetof(egrfw_stickmon_cfg_t, f))
+
+static const egrfw_range_t stickmon_ranges[] = {
+    {STK_OFF(brk_nom_A), 0u, EGRFW_V_1E_3, EGRFW_V_1E3},
+    {STK_OFF(warn_ratio), EGRFW_LO_OPEN, EGRFW_V_1, EGRFW_V_10},
+    {STK_OFF(heal_ratio), EGRFW_HI_OPEN | EGRFW_HI_FIELD, EGRFW_V_0, EGRFW_AT(egrfw_stickmon_cfg_t, warn_ratio, 4u)},
+    {STK_OFF(learn), 0u, EGRFW_V_1E_6, EGRFW_V_1},
+    {STK_OFF(brk_min_A), 0u, EGRFW_V_0, EGRFW_V_BIG},
+    {STK_OFF(still_n), EGRFW_U16, EGRFW_V_1, EGRFW_V_1E6},
+    {STK_OFF(lag_n), EGRFW_U8, 0u, EGRFW_STICK_HIST - 3u},  /* lag_n + 2 < EGRFW_STICK_HIST */
+};
 
 int32_t egrfw_stickmon_init(egrfw_stickmon_t *m, const egrfw_stickmon_cfg_t *cfg)
 {
-    if (!egrfw_in_range(cfg->brk_nom_A, 1.0e-3f, 1.0e3f)) {
-        return EGRFW_BAD(egrfw_stickmon_cfg_t, brk_nom_A);
-    }
-    if (!egrfw_in_range(cfg->warn_ratio, 1.0f, 10.0f) || !(cfg->warn_ratio > 1.0f)) {
-        return EGRFW_BAD(egrfw_stickmon_cfg_t, warn_ratio);
-    }
-    if (!egrfw_in_range(cfg->heal_ratio, 0.0f, cfg->warn_ratio) || !(cfg->heal_ratio < cfg->warn_ratio)) {
-        return EGRFW_BAD(egrfw_stickmon_cfg_t, heal_ratio);
-    }
-    if (!egrfw_in_range(cfg->learn, 1.0e-6f, 1.0f)) {
-        return EGRFW_BAD(egrfw_stickmon_cfg_t, learn);
-    }
-    if (!egrfw_is_nonneg(cfg->brk_min_A)) {
-        return EGRFW_BAD(egrfw_stickmon_cfg_t, brk_min_A);
-    }
-    if (cfg->still_n < 1u) {
-        return EGRFW_BAD(egrfw_stickmon_cfg_t, still_n);
-    }
-    if (cfg->lag_n + 2u >= EGRFW_STICK_HIST) {
-        return EGRFW_BAD(egrfw_stickmon_cfg_t, lag_n);
+    const int32_t r = egrfw_check_ranges(cfg, stickmon_ranges, EGRFW_NROWS(stickmon_ranges));
+    if (r != EGRFW_OK) {
+        return r;
     }
     m->cfg = cfg;
     m->learned.brk_A[0] = cfg->brk_nom_A;
