@@ -1,6 +1,7 @@
 #include "egrfw/dtc.h"
 #include <egrfw/dtc_table.h>
 #include "egrfw_util.h"
+#include "egrfw_check.h"
 
 /* the table and the count that cffi sees agree (C99 has no static_assert) */
 typedef char egrfw_dtc_count_matches_table[(EGRFW_DTC_ROWS_ == EGRFW_DTC_COUNT) ? 1 : -1];
@@ -12,16 +13,19 @@ static const uint8_t egrfw_dtc_wir[EGRFW_DTC_COUNT] = {EGRFW_DTC_TABLE(EGRFW_DTC
 
 #define ST(bit) ((uint8_t)(bit))
 
+#define DTC_OFF(f) ((uint16_t)offsetof(egrfw_dtc_cfg_t, f))
+
+static const egrfw_range_t dtc_ranges[] = {
+    {DTC_OFF(confirm_cycles), EGRFW_U8, 1u, 10u},
+    {DTC_OFF(wir_off_cycles), EGRFW_U8, 1u, 255u},
+    {DTC_OFF(aging_cycles), EGRFW_U8, 1u, 255u},
+};
+
 int32_t egrfw_dtc_init(egrfw_dtc_t *d, const egrfw_dtc_cfg_t *cfg)
 {
-    if (cfg->confirm_cycles < 1u || cfg->confirm_cycles > 10u) {
-        return EGRFW_BAD(egrfw_dtc_cfg_t, confirm_cycles);
-    }
-    if (cfg->wir_off_cycles < 1u) {
-        return EGRFW_BAD(egrfw_dtc_cfg_t, wir_off_cycles);
-    }
-    if (cfg->aging_cycles < 1u) {
-        return EGRFW_BAD(egrfw_dtc_cfg_t, aging_cycles);
+    const int32_t r = egrfw_check_ranges(cfg, dtc_ranges, EGRFW_NROWS(dtc_ranges));
+    if (r != EGRFW_OK) {
+        return r;
     }
     d->cfg = cfg;
     d->mem.cycles = 0u;
