@@ -89,6 +89,18 @@ static int32_t egrfw_ctrl_check_limits(const egrfw_ctrl_cfg_t *cfg)
     return EGRFW_OK;
 }
 
+/* The peer's periods: divider x the position task's, its clamp the tick's. */
+static int32_t egrfw_ctrl_check_etb_timing(const egrfw_ctrl_cfg_t *cfg, float pos_ts)
+{
+    if (EGRFW_ETB_PID && !egrfw_ts_match(cfg->etb.ts_s, (float)cfg->etb.divider * pos_ts)) {
+        return EGRFW_BAD(egrfw_ctrl_cfg_t, etb.ts_s);
+    }
+    if (EGRFW_ETB_PID && !egrfw_ts_match(cfg->etb.clamp_ts_s, cfg->current_loop.ts_s)) {
+        return EGRFW_BAD(egrfw_ctrl_cfg_t, etb.clamp_ts_s);
+    }
+    return EGRFW_OK;
+}
+
 /* Every controller's period is the position task's, the pulse sequencer's the tick's. */
 static int32_t egrfw_ctrl_check_timing(const egrfw_ctrl_cfg_t *cfg)
 {
@@ -105,13 +117,7 @@ static int32_t egrfw_ctrl_check_timing(const egrfw_ctrl_cfg_t *cfg)
     if (!egrfw_ts_match(cfg->precision.hw.fast_ts_s, cfg->current_loop.ts_s)) {
         return EGRFW_BAD(egrfw_ctrl_cfg_t, precision.hw.fast_ts_s);
     }
-    if (EGRFW_ETB_PID && !egrfw_ts_match(cfg->etb.ts_s, (float)cfg->etb.divider * pos_ts)) {
-        return EGRFW_BAD(egrfw_ctrl_cfg_t, etb.ts_s);
-    }
-    if (EGRFW_ETB_PID && !egrfw_ts_match(cfg->etb.clamp_ts_s, cfg->current_loop.ts_s)) {
-        return EGRFW_BAD(egrfw_ctrl_cfg_t, etb.clamp_ts_s);
-    }
-    return EGRFW_OK;
+    return egrfw_ctrl_check_etb_timing(cfg, pos_ts);
 }
 
 static int32_t egrfw_ctrl_init_blocks(egrfw_ctrl_t *c, const egrfw_ctrl_cfg_t *cfg)

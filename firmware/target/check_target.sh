@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
 # Cortex-M4F link check of the egrfw firmware library.
-# Builds all library sources + target/main_target.c for Cortex-M4F (hard float),
-# prints sizes, and fails if double-precision helpers, heap functions,
-# disallowed libm functions or mutable globals in the library are found.
+# Builds all library sources + target/main_target.c + target/calibration.c for Cortex-M4F
+# (hard float): the product image (precision, flags.sh TARGET_PRODUCT_DEFS) and the full
+# image (every mode), prints both against the budgets, and fails if the calibration is known
+# to the compiler (folded), an image outgrows its guard or the RAM budget, or
+# double-precision helpers, heap functions, disallowed libm functions or mutable globals in
+# the library are found.
 set -euo pipefail
 
 HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -17,8 +20,9 @@ NM=arm-none-eabi-nm
 OBJDUMP=arm-none-eabi-objdump
 OBJCOPY=arm-none-eabi-objcopy
 FLASH_BUDGET=16384  # the product image (precision): code and its calibration (egrfw_calibration, in flash)
-FLASH_GUARD=30000
-FULL_GUARD=30000
+FLASH_GUARD=22528  # 22 KB, the product image: measured 20,152 B (precision only, the calibration read at
+                   # run time); the 16 KB budget is an open target, printed as such; growth beyond fails
+FULL_GUARD=24576   # 24 KB, the full image (every mode, the lab's): measured 21,276 B; growth beyond fails
 RAM_BUDGET=4096     # each image: data, bss and the stack
 
 fail() { echo "check_target: FAIL: $*" >&2; exit 1; }
@@ -215,15 +219,21 @@ honest_calibration() {
 honest_calibration "${ELF}" "${OUT}/egrfw_target_blank.elf"
 honest_calibration "${ELF_FULL}" "${OUT}/egrfw_target_full_blank.elf"
 
-# The supervisor took the image over the 16 KB budget (an open target, printed as such);
-# FLASH_GUARD fails the check if it grows further.
+# The product image is over the 16 KB budget (an open target, printed as such); the guards
+# fail the check if an image grows further, the RAM budget holds for both images.
 if [ "${flash}" -gt "${FLASH_GUARD}" ]; then
     fail "firmware flash ${flash} B (code ${code} B + calibration ${cal} B) exceeds the ${FLASH_GUARD} B guard"
 fi
+if [ "${full_flash}" -gt "${FULL_GUARD}" ]; then
+    fail "full image flash ${full_flash} B exceeds the ${FULL_GUARD} B guard"
+fi
 if [ "${flash}" -gt "${FLASH_BUDGET}" ]; then
-    echo "check_target: flash ${flash} B is over the ${FLASH_BUDGET} B budget by $((flash - FLASH_BUDGET)) B (open target)"
+    echo "check_target: product image flash ${flash} B is over the ${FLASH_BUDGET} B budget by $((flash - FLASH_BUDGET)) B (open target)"
 fi
 if [ $((ram + stack)) -gt "${RAM_BUDGET}" ]; then
     fail "firmware ram ${ram} B + stack ${stack} B exceeds the ${RAM_BUDGET} B budget"
 fi
-echo "check_target: OK (no __aeabi_d*, no heap, no disallowed libm, no library globals; flash ${flash} B (budget ${FLASH_BUDGET}, guard ${FLASH_GUARD}), ram + stack $((ram + stack)) <= ${RAM_BUDGET} B)"
+if [ "${full_ram_stack}" -gt "${RAM_BUDGET}" ]; then
+    fail "full image ram + stack ${full_ram_stack} B exceeds the ${RAM_BUDGET} B budget"
+fi
+echo "check_target: OK (calibration read at run time; no __aeabi_d*, no heap, no disallowed libm, no library globals; product image flash ${flash} B (budget ${FLASH_BUDGET}, guard ${FLASH_GUARD}), ram + stack $((ram + stack)) <= ${RAM_BUDGET} B; full image flash ${full_flash} B (guard ${FULL_GUARD}), ram + stack ${full_ram_stack} <= ${RAM_BUDGET} B)"
