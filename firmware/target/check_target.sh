@@ -130,7 +130,7 @@ echo "without -flto: flash=$((ptext + pdata)) B ram=$((pdata + pbss)) B"
 read -r itext idata ibss < <("${SIZE}" "${ELF_ID}" | awk 'NR==2 {print $1, $2, $3}')
 echo "firmware+ident flash=$((itext + idata)) B ram=$((idata + ibss)) B (end-of-line image with the identification routines)"
 read -r qtext qdata qbss < <("${SIZE}" "${ELF_PIL}" | awk 'NR==2 {print $1, $2, $3}')
-echo "PIL image flash=$((qtext + qdata)) B ram=$((qdata + qbss)) B (the product image's code + the MPS2 AN386 board glue: link, calibration download buffer, stack painting)"
+echo "PIL image flash=$((qtext + qdata)) B ram=$((qdata + qbss)) B (the full image's code, every mode, + the MPS2 AN386 board glue: link, calibration download buffer, stack painting)"
 
 echo "== library objects (before --gc-sections)"
 "${SIZE}" "${LIB_OBJS[@]}"
