@@ -4,6 +4,7 @@
 #include "prec_math.h"
 
 #define PU_OFF(f) ((uint16_t)offsetof(egrfw_prec_pulse_cfg_t, f))
+#define PU_AT(f, size) EGRFW_AT(egrfw_prec_pulse_cfg_t, f, size)
 
 static const egrfw_range_t pulse_ranges[] = {
     {PU_OFF(min_A), 0u, EGRFW_V_NBIG, EGRFW_V_BIG},
@@ -18,32 +19,16 @@ static const egrfw_range_t pulse_ranges[] = {
     {PU_OFF(secant_max_rel), 0u, EGRFW_V_1, EGRFW_V_BIG},
     {PU_OFF(w_min_ticks), EGRFW_U8, 1u, 30u},
     {PU_OFF(w_max_ticks), EGRFW_U8, 1u, 127u},
+    /* the limits that depend on another field: each names the second of the pair */
+    {PU_OFF(init_A), EGRFW_LO_FIELD | EGRFW_HI_FIELD, PU_AT(min_A, 4u), PU_AT(max_A, 4u)},
+    {PU_OFF(k_max), EGRFW_LO_FIELD, PU_AT(k_min, 4u), EGRFW_V_BIG},
+    {PU_OFF(k_init), EGRFW_LO_FIELD | EGRFW_HI_FIELD, PU_AT(k_min, 4u), PU_AT(k_max, 4u)},
+    {PU_OFF(w_max_ticks), EGRFW_U8 | EGRFW_LO_FIELD, PU_AT(w_min_ticks, 1u), 127u},
 };
-
-/* The limits that depend on another field: each names the second of the pair. */
-static int32_t egrfw_prec_pulse_check_pairs(const egrfw_prec_pulse_cfg_t *c)
-{
-    if (!(c->min_A <= c->init_A && c->init_A <= c->max_A)) {
-        return EGRFW_BAD(egrfw_prec_pulse_cfg_t, init_A);
-    }
-    if (!(c->k_min <= c->k_max)) {
-        return EGRFW_BAD(egrfw_prec_pulse_cfg_t, k_max);
-    }
-    if (!(c->k_min <= c->k_init && c->k_init <= c->k_max)) {
-        return EGRFW_BAD(egrfw_prec_pulse_cfg_t, k_init);
-    }
-    if (c->w_max_ticks < c->w_min_ticks) {
-        return EGRFW_BAD(egrfw_prec_pulse_cfg_t, w_max_ticks);
-    }
-    return EGRFW_OK;
-}
 
 int32_t egrfw_prec_pulse_init(egrfw_prec_pulse_t *u, const egrfw_prec_pulse_cfg_t *cfg)
 {
-    int32_t r = egrfw_check_ranges(cfg, pulse_ranges, EGRFW_NROWS(pulse_ranges));
-    if (r == EGRFW_OK) {
-        r = egrfw_prec_pulse_check_pairs(cfg);
-    }
+    const int32_t r = egrfw_check_ranges(cfg, pulse_ranges, EGRFW_NROWS(pulse_ranges));
     if (r != EGRFW_OK) {
         return r;
     }
