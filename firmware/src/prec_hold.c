@@ -12,14 +12,12 @@ static const egrfw_range_t hold_ranges[] = {
     {HOLD_OFF(round_pct), 0u, EGRFW_V_0, EGRFW_V_BIG},
     {HOLD_OFF(damping_rel), 0u, EGRFW_V_0, EGRFW_V_BIG},
     {HOLD_OFF(settle_ticks), EGRFW_U8, 1u, 255u},
+    {HOLD_OFF(hold_band_pct), EGRFW_HI_OPEN | EGRFW_HI_FIELD, EGRFW_V_0, EGRFW_AT(egrfw_prec_hold_cfg_t, e_move_pct, 4u)},
 };
 
 int32_t egrfw_prec_hold_init(egrfw_prec_hold_t *h, const egrfw_prec_hold_cfg_t *cfg)
 {
-    int32_t r = egrfw_check_ranges(cfg, hold_ranges, EGRFW_NROWS(hold_ranges));
-    if (r == EGRFW_OK && !(cfg->hold_band_pct < cfg->e_move_pct)) {
-        r = EGRFW_BAD(egrfw_prec_hold_cfg_t, hold_band_pct);
-    }
+    const int32_t r = egrfw_check_ranges(cfg, hold_ranges, EGRFW_NROWS(hold_ranges));
     if (r != EGRFW_OK) {
         return r;
     }

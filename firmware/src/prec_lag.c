@@ -10,15 +10,12 @@ static const egrfw_range_t lag_ranges[] = {
     {LAG_OFF(off_s), 0u, EGRFW_V_NBIG, EGRFW_V_BIG},
     {LAG_OFF(max_rel), 0u, EGRFW_V_1, EGRFW_V_BIG},
     {LAG_OFF(n_min), EGRFW_U8, 2u, 255u},
-    {LAG_OFF(n_max), EGRFW_U8, 2u, 255u},
+    {LAG_OFF(n_max), EGRFW_U8 | EGRFW_LO_FIELD, EGRFW_AT(egrfw_prec_lag_cfg_t, n_min, 1u), 255u},  /* >= n_min (>= 2) */
 };
 
 int32_t egrfw_prec_lag_init(egrfw_prec_lag_t *g, const egrfw_prec_lag_cfg_t *cfg, const egrfw_prec_hw_cfg_t *hw)
 {
-    int32_t r = egrfw_check_ranges(cfg, lag_ranges, EGRFW_NROWS(lag_ranges));
-    if (r == EGRFW_OK && cfg->n_max < cfg->n_min) {
-        r = EGRFW_BAD(egrfw_prec_lag_cfg_t, n_max);
-    }
+    const int32_t r = egrfw_check_ranges(cfg, lag_ranges, EGRFW_NROWS(lag_ranges));
     if (r != EGRFW_OK) {
         return r;
     }
