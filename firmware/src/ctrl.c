@@ -15,6 +15,7 @@
      (EGRFW_PROPOSED ? 1u << EGRFW_MODE_PROPOSED : 0u) | (EGRFW_ETB_PID ? 1u << EGRFW_MODE_ETB_PID : 0u))
 
 #define CTRL_OFF(f) ((uint16_t)offsetof(egrfw_ctrl_cfg_t, f))
+#define CTRL_AT(f) EGRFW_AT(egrfw_ctrl_cfg_t, f, 4u)
 
 static const egrfw_range_t ctrl_ranges[] = {
     {CTRL_OFF(mode), EGRFW_U8 | EGRFW_HI_OPEN, 0u, EGRFW_MODE_COUNT},
@@ -74,20 +75,11 @@ static int32_t egrfw_ctrl_check(const egrfw_ctrl_cfg_t *cfg)
 }
 
 /* The limits against the current loop's (the one current limit of every mode) and the supply's. */
-static int32_t egrfw_ctrl_check_limits(const egrfw_ctrl_cfg_t *cfg)
-{
-    const float i_max = cfg->current_loop.i_max_A;
-    if (!(cfg->i_range_A > i_max)) {
-        return EGRFW_BAD(egrfw_ctrl_cfg_t, i_range_A);
-    }
-    if (!(cfg->open_hold_A <= i_max)) {
-        return EGRFW_BAD(egrfw_ctrl_cfg_t, open_hold_A);
-    }
-    if (!(cfg->vbat_range_V >= cfg->diag.supply.over_V)) {
-        return EGRFW_BAD(egrfw_ctrl_cfg_t, vbat_range_V);
-    }
-    return EGRFW_OK;
-}
+static const egrfw_range_t ctrl_limit_ranges[] = {
+    {CTRL_OFF(i_range_A), EGRFW_LO_OPEN | EGRFW_LO_FIELD, CTRL_AT(current_loop.i_max_A), EGRFW_V_1E3},
+    {CTRL_OFF(open_hold_A), EGRFW_HI_FIELD, EGRFW_V_0, CTRL_AT(current_loop.i_max_A)},
+    {CTRL_OFF(vbat_range_V), EGRFW_LO_FIELD, CTRL_AT(diag.supply.over_V), EGRFW_V_100},
+};
 
 /* The peer's periods: divider x the position task's, its clamp the tick's. */
 static int32_t egrfw_ctrl_check_etb_timing(const egrfw_ctrl_cfg_t *cfg, float pos_ts)
@@ -153,7 +145,7 @@ int32_t egrfw_ctrl_init(egrfw_ctrl_t *c, const egrfw_ctrl_cfg_t *cfg)
         r = egrfw_ctrl_check_timing(cfg);
     }
     if (r == EGRFW_OK) {
-        r = egrfw_ctrl_check_limits(cfg);
+        r = egrfw_check_ranges(cfg, ctrl_limit_ranges, EGRFW_NROWS(ctrl_limit_ranges));
     }
     if (r != EGRFW_OK) {
         return r;
