@@ -8,7 +8,14 @@
     (((uint32_t)1u << EGRFW_DTC_POS_LOW) | ((uint32_t)1u << EGRFW_DTC_POS_HIGH) |             \
      ((uint32_t)1u << EGRFW_DTC_POS_STUCK) | ((uint32_t)1u << EGRFW_DTC_POS_ERRATIC))
 
+/* the modes compiled in, a bit per mode (EGRFW_CASCADE, EGRFW_PROPOSED, EGRFW_ETB_PID of egrfw/ctrl.h) */
+#define EGRFW_MODES_BUILT                                                                    \
+    ((1u << EGRFW_MODE_OFF) | (1u << EGRFW_MODE_CURRENT) | (1u << EGRFW_MODE_PRECISION) |     \
+     (EGRFW_CASCADE ? 1u << EGRFW_MODE_CONVENTIONAL : 0u) |                                  \
+     (EGRFW_PROPOSED ? 1u << EGRFW_MODE_PROPOSED : 0u) | (EGRFW_ETB_PID ? 1u << EGRFW_MODE_ETB_PID : 0u))
+
 #define CTRL_OFF(f) ((uint16_t)offsetof(egrfw_ctrl_cfg_t, f))
+#define CTRL_AT(f) EGRFW_AT(egrfw_ctrl_cfg_t, f, 4u)
 
 static const egrfw_range_t ctrl_ranges[] = {
     {CTRL_OFF(mode), EGRFW_U8 | EGRFW_HI_OPEN, 0u, EGRFW_MODE_COUNT},
@@ -20,6 +27,12 @@ static const egrfw_range_t ctrl_ranges[] = {
     {CTRL_OFF(open_hold_A), 0u, EGRFW_V_0, EGRFW_V_BIG},
     {CTRL_OFF(stop_band_pct), 0u, EGRFW_V_0, EGRFW_V_1},
 };
+
+/* 1 if mode is compiled into this build */
+static uint8_t egrfw_ctrl_mode_built(uint8_t mode)
+{
+    return (uint8_t)(mode < EGRFW_MODE_COUNT && ((EGRFW_MODES_BUILT >> mode) & 1u) != 0u);
+}
 
 /* |a/b - 1| <= 1e-3 */
 static uint8_t egrfw_ts_match(float a, float b)
@@ -43,7 +56,7 @@ static int32_t egrfw_ctrl_check_setpoint(const egrfw_ctrl_cfg_t *cfg)
 static int32_t egrfw_ctrl_check(const egrfw_ctrl_cfg_t *cfg)
 {
     int32_t r = egrfw_check_ranges(cfg, ctrl_ranges, EGRFW_NROWS(ctrl_ranges));
-    if (r == EGRFW_OK && !EGRFW_ETB_PID && cfg->mode == EGRFW_MODE_ETB_PID) {
+    if (r == EGRFW_OK && !egrfw_ctrl_mode_built(cfg->mode)) {
         r = EGRFW_BAD(egrfw_ctrl_cfg_t, mode);  /* not in this build */
     }
     if (r == EGRFW_OK && cfg->adc_at_0pct == cfg->adc_at_100pct) {
@@ -55,44 +68,22 @@ static int32_t egrfw_ctrl_check(const egrfw_ctrl_cfg_t *cfg)
     if (r == EGRFW_OK && (cfg->diag_phase >= cfg->pos_divider || (cfg->diag_phase == 0u && cfg->pos_divider > 1u))) {
         r = EGRFW_BAD(egrfw_ctrl_cfg_t, diag_phase);
     }
-    if (r == EGRFW_OK && cfg->cascade.ff_enable) {
+    if (r == EGRFW_OK && EGRFW_CASCADE && cfg->cascade.ff_enable) {
         r = EGRFW_IN(egrfw_ctrl_cfg_t, proposed.ff_open, egrfw_table_check(&cfg->proposed.ff_open));
     }
     return r;
 }
 
 /* The limits against the current loop's (the one current limit of every mode) and the supply's. */
-static int32_t egrfw_ctrl_check_limits(const egrfw_ctrl_cfg_t *cfg)
-{
-    const float i_max = cfg->current_loop.i_max_A;
-    if (!(cfg->i_range_A > i_max)) {
-        return EGRFW_BAD(egrfw_ctrl_cfg_t, i_range_A);
-    }
-    if (!(cfg->open_hold_A <= i_max)) {
-        return EGRFW_BAD(egrfw_ctrl_cfg_t, open_hold_A);
-    }
-    if (!(cfg->vbat_range_V >= cfg->diag.supply.over_V)) {
-        return EGRFW_BAD(egrfw_ctrl_cfg_t, vbat_range_V);
-    }
-    return EGRFW_OK;
-}
+static const egrfw_range_t ctrl_limit_ranges[] = {
+    {CTRL_OFF(i_range_A), EGRFW_LO_OPEN | EGRFW_LO_FIELD, CTRL_AT(current_loop.i_max_A), EGRFW_V_1E3},
+    {CTRL_OFF(open_hold_A), EGRFW_HI_FIELD, EGRFW_V_0, CTRL_AT(current_loop.i_max_A)},
+    {CTRL_OFF(vbat_range_V), EGRFW_LO_FIELD, CTRL_AT(diag.supply.over_V), EGRFW_V_100},
+};
 
-/* Every controller's period is the position task's, the pulse sequencer's the tick's. */
-static int32_t egrfw_ctrl_check_timing(const egrfw_ctrl_cfg_t *cfg)
+/* The peer's periods: divider x the position task's, its clamp the tick's. */
+static int32_t egrfw_ctrl_check_etb_timing(const egrfw_ctrl_cfg_t *cfg, float pos_ts)
 {
-    const float pos_ts = (float)cfg->pos_divider * cfg->current_loop.ts_s;
-    if (!egrfw_ts_match(cfg->cascade.ts_s, pos_ts)) {
-        return EGRFW_BAD(egrfw_ctrl_cfg_t, cascade.ts_s);
-    }
-    if (!egrfw_ts_match(cfg->proposed.ts_s, pos_ts)) {
-        return EGRFW_BAD(egrfw_ctrl_cfg_t, proposed.ts_s);
-    }
-    if (!egrfw_ts_match(cfg->precision.hw.ts_s, pos_ts)) {
-        return EGRFW_BAD(egrfw_ctrl_cfg_t, precision.hw.ts_s);
-    }
-    if (!egrfw_ts_match(cfg->precision.hw.fast_ts_s, cfg->current_loop.ts_s)) {
-        return EGRFW_BAD(egrfw_ctrl_cfg_t, precision.hw.fast_ts_s);
-    }
     if (EGRFW_ETB_PID && !egrfw_ts_match(cfg->etb.ts_s, (float)cfg->etb.divider * pos_ts)) {
         return EGRFW_BAD(egrfw_ctrl_cfg_t, etb.ts_s);
     }
@@ -102,13 +93,32 @@ static int32_t egrfw_ctrl_check_timing(const egrfw_ctrl_cfg_t *cfg)
     return EGRFW_OK;
 }
 
+/* Every controller's period is the position task's, the pulse sequencer's the tick's. */
+static int32_t egrfw_ctrl_check_timing(const egrfw_ctrl_cfg_t *cfg)
+{
+    const float pos_ts = (float)cfg->pos_divider * cfg->current_loop.ts_s;
+    if (EGRFW_CASCADE && !egrfw_ts_match(cfg->cascade.ts_s, pos_ts)) {
+        return EGRFW_BAD(egrfw_ctrl_cfg_t, cascade.ts_s);
+    }
+    if (EGRFW_PROPOSED && !egrfw_ts_match(cfg->proposed.ts_s, pos_ts)) {
+        return EGRFW_BAD(egrfw_ctrl_cfg_t, proposed.ts_s);
+    }
+    if (!egrfw_ts_match(cfg->precision.hw.ts_s, pos_ts)) {
+        return EGRFW_BAD(egrfw_ctrl_cfg_t, precision.hw.ts_s);
+    }
+    if (!egrfw_ts_match(cfg->precision.hw.fast_ts_s, cfg->current_loop.ts_s)) {
+        return EGRFW_BAD(egrfw_ctrl_cfg_t, precision.hw.fast_ts_s);
+    }
+    return egrfw_ctrl_check_etb_timing(cfg, pos_ts);
+}
+
 static int32_t egrfw_ctrl_init_blocks(egrfw_ctrl_t *c, const egrfw_ctrl_cfg_t *cfg)
 {
     int32_t r = EGRFW_IN(egrfw_ctrl_cfg_t, current_loop, egrfw_current_loop_init(&c->cl, &cfg->current_loop));
-    if (r == EGRFW_OK) {
+    if (r == EGRFW_OK && EGRFW_CASCADE) {
         r = EGRFW_IN(egrfw_ctrl_cfg_t, cascade, egrfw_cascade_init(&c->cas, &cfg->cascade));
     }
-    if (r == EGRFW_OK) {
+    if (r == EGRFW_OK && EGRFW_PROPOSED) {
         r = EGRFW_IN(egrfw_ctrl_cfg_t, proposed, egrfw_proposed_init(&c->prop, &cfg->proposed));
     }
     if (r == EGRFW_OK) {
@@ -173,7 +183,7 @@ int32_t egrfw_ctrl_init(egrfw_ctrl_t *c, const egrfw_ctrl_cfg_t *cfg)
         r = egrfw_ctrl_check_timing(cfg);
     }
     if (r == EGRFW_OK) {
-        r = egrfw_ctrl_check_limits(cfg);
+        r = egrfw_check_ranges(cfg, ctrl_limit_ranges, EGRFW_NROWS(ctrl_limit_ranges));
     }
     if (r != EGRFW_OK) {
         return r;
@@ -220,8 +230,12 @@ static void egrfw_ctrl_publish(egrfw_ctrl_t *c, float i_ref_A, const egrfw_outpu
 static void egrfw_ctrl_reset_loops(egrfw_ctrl_t *c)
 {
     egrfw_current_loop_reset(&c->cl);
-    egrfw_cascade_reset(&c->cas);
-    egrfw_proposed_reset(&c->prop);
+    if (EGRFW_CASCADE) {
+        egrfw_cascade_reset(&c->cas);
+    }
+    if (EGRFW_PROPOSED) {
+        egrfw_proposed_reset(&c->prop);
+    }
     egrfw_precision_reset(&c->prec);
     if (EGRFW_ETB_PID) {
         egrfw_etb_pid_reset(&c->etb);
@@ -254,7 +268,7 @@ void egrfw_ctrl_reset(egrfw_ctrl_t *c)
     c->sp_invalid = 0u;
     c->guard_bad = 0u;
     c->spring_A = 0.0f;
-    c->tlm.ki_eff = egrfw_proposed_ki_eff(&c->prop);
+    c->tlm.ki_eff = EGRFW_PROPOSED ? egrfw_proposed_ki_eff(&c->prop) : 0.0f;
     c->tlm.in_band = 0u;
     c->tlm.setpoint_fw_pct = c->setpoint_pct;
     c->tlm.pos_fw_pct = c->pos_pct;
@@ -265,7 +279,7 @@ void egrfw_ctrl_reset(egrfw_ctrl_t *c)
 
 int egrfw_ctrl_set_mode(egrfw_ctrl_t *c, uint8_t mode)
 {
-    if (mode >= EGRFW_MODE_COUNT || (!EGRFW_ETB_PID && mode == EGRFW_MODE_ETB_PID)) {
+    if (!egrfw_ctrl_mode_built(mode)) {
         return EGRFW_ERR_MODE;
     }
     if (mode != c->mode) {
@@ -450,7 +464,7 @@ static uint8_t egrfw_ctrl_end_stop(const egrfw_ctrl_t *c, float sp)
 /* The active position controller's current reference. */
 static void egrfw_ctrl_controller(egrfw_ctrl_t *c, const egrfw_inputs_t *in, float sp)
 {
-    if (c->mode == EGRFW_MODE_CONVENTIONAL) {
+    if (EGRFW_CASCADE && c->mode == EGRFW_MODE_CONVENTIONAL) {
         /* the cascade's spring feed-forward is the proposed block's opening table */
         c->ff_A = c->cfg->cascade.ff_enable ? egrfw_table_eval(&c->cfg->proposed.ff_open, sp) : 0.0f;
         c->i_ref_pos_A = egrfw_cascade_step(&c->cas, sp, c->pos_pct, in->speed_radps, c->ff_A);
@@ -463,7 +477,7 @@ static void egrfw_ctrl_controller(egrfw_ctrl_t *c, const egrfw_inputs_t *in, flo
     } else if (EGRFW_ETB_PID && c->mode == EGRFW_MODE_ETB_PID) {
         /* duty, not current: the bridge takes it through egrfw_etb_pid_clamp every tick */
         (void)egrfw_etb_pid_step(&c->etb, sp, c->pos_pct, in->vbat_V);
-    } else {
+    } else if (EGRFW_PROPOSED) {
         c->i_ref_pos_A = egrfw_proposed_step(&c->prop, sp, c->pos_pct);
         c->ff_A = egrfw_proposed_ff(&c->prop);
         c->tlm.ki_eff = egrfw_proposed_ki_eff(&c->prop);
@@ -477,8 +491,12 @@ static void egrfw_ctrl_position_task(egrfw_ctrl_t *c, const egrfw_inputs_t *in)
     const float sp = egrfw_ctrl_setpoint(c);
     const uint8_t stop = egrfw_ctrl_end_stop(c, sp);
     if (stop != c->stop) {
-        egrfw_cascade_reset(&c->cas);
-        egrfw_proposed_reset(&c->prop);
+        if (EGRFW_CASCADE) {
+            egrfw_cascade_reset(&c->cas);
+        }
+        if (EGRFW_PROPOSED) {
+            egrfw_proposed_reset(&c->prop);
+        }
         egrfw_precision_reset(&c->prec);
         c->stop = stop;
     }
