@@ -34,7 +34,7 @@ static int32_t egrfw_diag_init_monitors(egrfw_diag_t *d, const egrfw_diag_cfg_t 
         r = SUB(egrfw_elecmon_init(&d->elec, &c->elec, ts_s, (d->frame_n > 0u) ? d->frame_n : 1u), elec);
     }
     if (r == EGRFW_OK) {
-        r = SUB(egrfw_offmon_init(&d->off, &c->off), off);
+        r = SUB(egrfw_offmon_init(&d->off, &c->off, c->elec.r_ohm), off);
     }
     if (r == EGRFW_OK) {
         r = SUB(egrfw_supplymon_init(&d->supply, &c->supply), supply);

@@ -38,9 +38,9 @@
         .oc_deb = {1, 1, 10, -100},     /* 0.5 ms */
     },
     .off = {
-        .tol_ohm = 0.05f,                /* elec's rl_tol r_ohm */
+        .tol_rel = 0.5f,                /* as elec's rl_tol: production +-20 %, the winding up to ~140 degC above its calibration */
         .creep_V = 0.3f,                /* a valve at rest: 0; slipping below one count after a move: ~0.3 V at most */
-        .max_V = 2.0f,                  /* an offset up to i_max */
+        .max_A = 20.0f,                 /* an offset up to i_max */
         .ref_filt = 0.002f,             /* 0.25 s: the winding's R drifts slower */
         .ref_n = 2u,                    /* 1 ms */
         .judge_n = 10u,                 /* 5 ms, as pos.still_n */

@@ -2,16 +2,18 @@
 #include "egrfw_util.h"
 #include "diag_util.h"
 
-int32_t egrfw_offmon_init(egrfw_offmon_t *m, const egrfw_offmon_cfg_t *cfg)
+int32_t egrfw_offmon_init(egrfw_offmon_t *m, const egrfw_offmon_cfg_t *cfg, float r_ohm)
 {
-    if (!egrfw_is_nonneg(cfg->tol_ohm)) {
-        return EGRFW_BAD(egrfw_offmon_cfg_t, tol_ohm);
+    if (!egrfw_in_range(cfg->tol_rel, 0.0f, 10.0f)) {
+        return EGRFW_BAD(egrfw_offmon_cfg_t, tol_rel);
     }
     if (!egrfw_is_pos(cfg->creep_V)) {
         return EGRFW_BAD(egrfw_offmon_cfg_t, creep_V);
     }
-    if (!egrfw_isfinite(cfg->max_V) || !(cfg->max_V > cfg->creep_V)) {
-        return EGRFW_BAD(egrfw_offmon_cfg_t, max_V);
+    /* r_ohm is the electrical monitor's, checked there; where R_nom max_A <= creep_V (a winding
+     * of milliohms) no offset is visible: the monitor passes */
+    if (!egrfw_in_range(cfg->max_A, 1.0e-3f, 1.0e3f)) {
+        return EGRFW_BAD(egrfw_offmon_cfg_t, max_A);
     }
     if (!egrfw_in_range(cfg->ref_filt, 1.0e-6f, 1.0f)) {
         return EGRFW_BAD(egrfw_offmon_cfg_t, ref_filt);
@@ -29,6 +31,8 @@ int32_t egrfw_offmon_init(egrfw_offmon_t *m, const egrfw_offmon_cfg_t *cfg)
         }
     }
     m->cfg = cfg;
+    m->tol_ohm = cfg->tol_rel * r_ohm;
+    m->max_V = cfg->max_A * r_ohm;
     egrfw_offmon_reset(m);
     return EGRFW_OK;
 }
@@ -49,12 +53,12 @@ static uint8_t egrfw_offmon_settles(const egrfw_offmon_t *m, float emf_V)
 }
 
 /* the change of c judged: beyond the resistance error and creep an offset, up to max_V */
-static uint8_t egrfw_offmon_sample(const egrfw_offmon_cfg_t *c, float dc_V, float di_A)
+static uint8_t egrfw_offmon_sample(const egrfw_offmon_t *m, float dc_V, float di_A)
 {
-    if (dc_V > c->max_V) {
+    if (dc_V > m->max_V) {
         return EGRFW_TEST_NONE;
     }
-    return (dc_V > c->tol_ohm * di_A + c->creep_V) ? EGRFW_TEST_FAIL : EGRFW_TEST_PASS;
+    return (dc_V > m->tol_ohm * di_A + m->cfg->creep_V) ? EGRFW_TEST_FAIL : EGRFW_TEST_PASS;
 }
 
 uint8_t egrfw_offmon_step(egrfw_offmon_t *m, float emf_V, float i_A, uint16_t still_n, uint8_t on)
@@ -77,7 +81,7 @@ uint8_t egrfw_offmon_step(egrfw_offmon_t *m, float emf_V, float i_A, uint16_t st
     }
     dc = emf_V - m->c_ref_V;
     di = i_A - m->i_ref_A;
-    sample = egrfw_offmon_sample(c, egrfw_absf(dc), egrfw_absf(di));
+    sample = egrfw_offmon_sample(m, egrfw_absf(dc), egrfw_absf(di));
     if (sample != EGRFW_TEST_NONE) {  /* not after the motion of a valve with frozen counts */
         m->c_ref_V += c->ref_filt * dc;
         m->i_ref_A += c->ref_filt * di;

@@ -16,7 +16,7 @@ static egrfw_offmon_cfg_t cfg_default(void)
 static int32_t init_with(const egrfw_offmon_cfg_t *c)
 {
     egrfw_offmon_t m;
-    return egrfw_offmon_init(&m, c);
+    return egrfw_offmon_init(&m, c, 0.1f);
 }
 
 static void test_offmon_init_names_the_field(void **state)
@@ -30,19 +30,20 @@ static void test_offmon_init_names_the_field(void **state)
         c.field = (value);                       \
         assert_int_equal(init_with(&c), (code)); \
     } while (0)
-    CHECK(tol_ohm, -0.01f, BAD(tol_ohm));
-    CHECK(tol_ohm, t_nanf(), BAD(tol_ohm));
+    CHECK(tol_rel, -0.01f, BAD(tol_rel));
+    CHECK(tol_rel, t_nanf(), BAD(tol_rel));
+    CHECK(tol_rel, 10.5f, BAD(tol_rel));
     CHECK(creep_V, 0.0f, BAD(creep_V));
-    CHECK(max_V, 0.3f, BAD(max_V));  /* not above creep_V */
-    CHECK(max_V, t_nanf(), BAD(max_V));
-    CHECK(max_V, t_inff(), BAD(max_V));
+    CHECK(max_A, 0.0f, BAD(max_A));
+    CHECK(max_A, t_nanf(), BAD(max_A));
+    CHECK(max_A, t_inff(), BAD(max_A));
     CHECK(ref_filt, 0.0f, BAD(ref_filt));
     CHECK(ref_filt, 1.5f, BAD(ref_filt));
     CHECK(ref_n, 0u, BAD(ref_n));
     CHECK(judge_n, 1u, BAD(judge_n));  /* before the reference */
     CHECK(deb.inc, 0, BAD_DEB(inc));
     CHECK(deb.pass_at, 1, BAD_DEB(pass_at));
-    CHECK(tol_ohm, 0.0f, EGRFW_OK);
+    CHECK(tol_rel, 0.0f, EGRFW_OK);
     CHECK(judge_n, c.ref_n, EGRFW_OK);
 #undef CHECK
 }
@@ -81,21 +82,21 @@ static void test_offmon_offset_step_at_a_still_valve(void **state)
     still_t s = {0.02f, 6.0f, 0.0f, 0.0f};  /* 20 % high resistance, 6 A holding */
     uint16_t n = 0u;
     (void)state;
-    assert_int_equal(egrfw_offmon_init(&m, &c), EGRFW_OK);
+    assert_int_equal(egrfw_offmon_init(&m, &c, 0.1f), EGRFW_OK);
     assert_int_equal(run(&m, &s, &n, 40), 0);
     assert_int_equal(m.deb.result, EGRFW_TEST_PASS);
     /* +10 A on the sensor: c moves by 1 V with the current unchanged */
     s.offset_A = 10.0f;
     assert_int_equal(run(&m, &s, &n, 40), c.deb.fail_at);
     /* ... -8 A as well (0.8 V, the reading 8 A lower: more than the R error over that) */
-    assert_int_equal(egrfw_offmon_init(&m, &c), EGRFW_OK);
+    assert_int_equal(egrfw_offmon_init(&m, &c, 0.1f), EGRFW_OK);
     s.offset_A = 0.0f;
     n = 0u;
     (void)run(&m, &s, &n, 40);
     s.offset_A = -8.0f;
     assert_int_equal(run(&m, &s, &n, 40), c.deb.fail_at);
     /* an offset that moves c by less than the creep allowance is not judged a fault */
-    assert_int_equal(egrfw_offmon_init(&m, &c), EGRFW_OK);
+    assert_int_equal(egrfw_offmon_init(&m, &c, 0.1f), EGRFW_OK);
     s.offset_A = 0.0f;
     n = 0u;
     (void)run(&m, &s, &n, 40);
@@ -110,7 +111,7 @@ static void test_offmon_healthy_changes_pass(void **state)
     still_t s = {0.05f, 2.0f, 0.0f, 0.0f};  /* the resistance at its tolerance */
     uint16_t n = 0u;
     (void)state;
-    assert_int_equal(egrfw_offmon_init(&m, &c), EGRFW_OK);
+    assert_int_equal(egrfw_offmon_init(&m, &c, 0.1f), EGRFW_OK);
     (void)run(&m, &s, &n, 20);
     /* the current loop steps 2 -> 20 A at the still valve: c follows the R error */
     s.i_A = 20.0f;
@@ -119,7 +120,7 @@ static void test_offmon_healthy_changes_pass(void **state)
     assert_int_equal(run(&m, &s, &n, 100), 0);
     assert_int_equal(m.deb.result, EGRFW_TEST_PASS);
     /* a valve creeping when the reference was taken comes to rest: its EMF decays, no fault */
-    assert_int_equal(egrfw_offmon_init(&m, &c), EGRFW_OK);
+    assert_int_equal(egrfw_offmon_init(&m, &c, 0.1f), EGRFW_OK);
     s.r_err_ohm = 0.0f;
     s.i_A = 4.0f;
     s.creep_V = 0.8f;
@@ -146,7 +147,7 @@ static void test_offmon_restarts_when_the_counts_move_or_the_bridge_is_off(void 
     egrfw_offmon_t m;
     uint16_t k;
     (void)state;
-    assert_int_equal(egrfw_offmon_init(&m, &c), EGRFW_OK);
+    assert_int_equal(egrfw_offmon_init(&m, &c, 0.1f), EGRFW_OK);
     /* before ref_n samples of still counts nothing is taken; until judge_n nothing judged */
     assert_int_equal(egrfw_offmon_step(&m, 0.0f, 5.0f, (uint16_t)(c.ref_n - 1u), 1u), EGRFW_TEST_NONE);
     assert_int_equal(m.have_ref, 0u);
@@ -188,19 +189,19 @@ static void test_offmon_large_change_is_motion(void **state)
     const egrfw_offmon_cfg_t c = cfg_default();
     egrfw_offmon_t m;
     (void)state;
-    assert_int_equal(egrfw_offmon_init(&m, &c), EGRFW_OK);
-    /* the counts frozen while the valve runs (a stuck position sensor): c beyond max_V is
+    assert_int_equal(egrfw_offmon_init(&m, &c, 0.1f), EGRFW_OK);
+    /* the counts frozen while the valve runs (a stuck position sensor): c beyond R_nom max_A is
      * the valve's back-EMF, not judged; the counter keeps what it had */
     (void)egrfw_offmon_step(&m, 0.0f, 5.0f, 100u, 1u);
     (void)egrfw_offmon_step(&m, -1.0f, 5.0f, 100u, 1u);
     assert_int_equal(m.deb.count, 1);
     for (int k = 0; k < 100; k++) {
-        assert_int_not_equal(egrfw_offmon_step(&m, -c.max_V - 0.1f, 5.0f, 100u, 1u), EGRFW_TEST_FAIL);
+        assert_int_not_equal(egrfw_offmon_step(&m, -0.1f * c.max_A - 0.1f, 5.0f, 100u, 1u), EGRFW_TEST_FAIL);
     }
     assert_int_equal(m.deb.count, 1);
     ASSERT_NEAR(m.c_ref_V, -0.002f, 1.0e-6f);  /* the reference does not follow the motion */
-    /* exactly max_V is still judged */
-    (void)egrfw_offmon_step(&m, -c.max_V, 5.0f, 100u, 1u);
+    /* exactly R_nom max_A is still judged */
+    (void)egrfw_offmon_step(&m, -0.1f * c.max_A, 5.0f, 100u, 1u);
     assert_int_equal(m.deb.count, 2);
 }
 
