@@ -10,8 +10,14 @@ mutants the tests killed, with every survivor.
 A mutant counts as killed when a test binary fails (or runs past --timeout); one that does
 not compile is not counted. --since REV limits the mutants to lines changed since that git
 revision; --pytest also rebuilds the Python extension and runs that pytest selection against
-the mutants the cmocka tests left alive (slow). Exit status 0 if the kill rate is at least
---min (90 %). Not part of scripts/test.sh: a full run takes an hour on two cores.
+the mutants the cmocka tests left alive (slow). --tests runs only the named test binaries
+(a quick look while writing a test; a survivor there may still die in another one).
+
+Proven equivalent mutants are listed in scripts/mutate_c_equivalents.txt (--equivalents), one
+a line: `file.c | code before | code after | why it cannot change behaviour`, the code as the
+SURVIVED line prints it; an entry covers every mutant of that file with that text. They are not
+run, and the kill rate is killed / (mutants - equivalents). Exit status 0 if the kill rate is
+at least --min (90 %). Not part of scripts/test.sh: a full run takes an hour on two cores.
 """
 
 from __future__ import annotations
@@ -137,25 +143,33 @@ class Build:
         cmd = ["cc", *CFLAGS, "-x", "c", "-c", "-", "-o", str(obj)]
         return subprocess.run(cmd, input=text.encode(), capture_output=True, cwd=src.parent).returncode == 0
 
+    def archive(self) -> None:
+        """The archive of the firmware objects, once per mutant."""
+        lib = self.out / "libegrfw.a"
+        lib.unlink(missing_ok=True)
+        subprocess.run(["ar", "rcs", str(lib), *map(str, self.fw.values())], check=True, capture_output=True)
+
     def link(self, test: Path) -> Path:
-        """Links against an archive of the firmware objects, as CMake does: a test that compiles
+        """Links against the archive of the firmware objects, as CMake does: a test that compiles
         a source into itself (test_ctrl_no_etb.c) takes its own definitions, not the archive's."""
         exe = self.out / test.stem
         lib = self.out / "libegrfw.a"
-        subprocess.run(["ar", "rcs", str(lib), *map(str, self.fw.values())], check=True, capture_output=True)
         cmd = ["cc", str(self.tests[test]), str(lib), "-lcmocka", "-lm", "-o", str(exe)]
         subprocess.run(cmd, check=True, capture_output=True)
         return exe
 
-    def order(self, file: Path) -> list[Path]:
-        """The tests, the mutated file's own first (most mutants die there, the rest need not link)."""
-        own = TESTS / f"test_{file.stem.replace('ctrl_defaults', 'ctrl_defaults')}.c"
-        return sorted(self.tests, key=lambda t: (t != own, t.name))
+    def order(self, file: Path, only: set[str] | None = None) -> list[Path]:
+        """The tests (or the named ones), the mutated file's own first (most mutants die there,
+        the rest need not link)."""
+        own = TESTS / f"test_{file.stem}.c"
+        tests = [t for t in self.tests if only is None or t.name in only or t.stem in only]
+        return sorted(tests, key=lambda t: (t != own, t.name))
 
-    def survives(self, file: Path, timeout: float) -> bool:
+    def survives(self, file: Path, timeout: float, only: set[str] | None = None) -> bool:
         """True if every test binary passes."""
         env = {**os.environ, "CMOCKA_MESSAGE_OUTPUT": "stdout"}
-        for test in self.order(file):
+        self.archive()
+        for test in self.order(file, only):
             exe = self.link(test)
             try:
                 r = subprocess.run([str(exe)], capture_output=True, timeout=timeout, env=env)
@@ -183,6 +197,25 @@ def pytest_survives(mutant: Mutant, selection: str) -> bool:
         mutant.file.write_text(original)
 
 
+def read_equivalents(path: Path) -> dict[tuple[str, str, str], str]:
+    """(file, code before, code after) -> the reason the mutant is equivalent."""
+    out: dict[tuple[str, str, str], str] = {}
+    if not path.is_file():
+        return out
+    for k, line in enumerate(path.read_text().splitlines(), 1):
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        parts = [p.strip() for p in line.split(" | ")]
+        if len(parts) != 4 or not all(parts):
+            raise SystemExit(f"{path}:{k}: expected 'file.c | before | after | reason'")
+        out[(parts[0], parts[1], parts[2])] = parts[3]
+    return out
+
+
+def equivalent_key(m: Mutant) -> tuple[str, str, str]:
+    return (m.file.name, m.before.strip(), m.after.strip())
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--files", nargs="*", default=None, help="firmware/src file names (default: all)")
@@ -192,6 +225,9 @@ def main() -> int:
     )
     ap.add_argument("--timeout", type=float, default=20.0, help="seconds per test binary (a hang kills the mutant)")
     ap.add_argument("--pytest", default=None, help="also run this pytest selection against the cmocka survivors")
+    ap.add_argument("--tests", nargs="*", default=None, help="only these test files or names (quick look)")
+    ap.add_argument("--equivalents", type=Path, default=ROOT / "scripts" / "mutate_c_equivalents.txt",
+                    help="the list of proven equivalent mutants")  # fmt: skip
     ap.add_argument("--min", type=float, default=90.0, help="the kill rate, %%, below which the exit status is 1")
     a = ap.parse_args()
     files = [SRC / f for f in a.files] if a.files else sorted(SRC.glob("*.c"))
@@ -200,9 +236,20 @@ def main() -> int:
     for f in files:
         only = changed_lines(f, a.since) if a.since else None
         todo += [m for m in mutants_of(f, only) if rules is None or m.rule in rules]
-    print(f"{len(todo)} mutants in {len(files)} files")
-    killed, survived, stillborn = 0, [], 0
+    equivalents = read_equivalents(a.equivalents)
+    used = {equivalent_key(m) for m in todo if equivalent_key(m) in equivalents}
     per_file: dict[str, list[int]] = {}
+    for m in todo:
+        per_file.setdefault(m.file.name, [0, 0, 0])[2] += equivalent_key(m) in equivalents
+    todo = [m for m in todo if equivalent_key(m) not in equivalents]
+    n_eq = sum(s[2] for s in per_file.values())
+    print(f"{len(todo) + n_eq} mutants in {len(files)} files, {n_eq} of them listed as equivalent (not run)")
+    names = {f.name for f in files}
+    for key in sorted(set(equivalents) - used):
+        if key[0] in names and a.since is None and rules is None:
+            print(f"  stale equivalent (no such mutant): {' | '.join(key)}")
+    only = set(a.tests) if a.tests else None
+    killed, survived, stillborn = 0, [], 0
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as d:
         b = Build(Path(d))
@@ -214,11 +261,11 @@ def main() -> int:
                 stillborn += 1
                 b.compile(m.file, obj)
                 continue
-            alive = b.survives(m.file, a.timeout)
+            alive = b.survives(m.file, a.timeout, only)
             b.compile(m.file, obj)  # back to the original
             if alive and a.pytest:
                 alive = pytest_survives(m, a.pytest)
-            stat = per_file.setdefault(m.file.name, [0, 0])
+            stat = per_file[m.file.name]
             stat[1] += 1
             if alive:
                 survived.append(m)
@@ -230,9 +277,11 @@ def main() -> int:
                       flush=True)  # fmt: skip
     total = killed + len(survived)
     rate = 100.0 * killed / total if total else 100.0
-    for name, (k, t) in sorted(per_file.items()):
-        print(f"  {name:<22} {k:4d}/{t:<4d} killed  {100.0 * k / t:5.1f} %")
-    print(f"kill rate {rate:.1f} % ({killed} of {total}; {stillborn} did not compile)")
+    for name, (k, t, e) in sorted(per_file.items()):
+        pct = 100.0 * k / t if t else 100.0
+        print(f"  {name:<22} {k:4d}/{t:<4d} killed  {pct:5.1f} %   ({e} equivalent not counted)")
+    print(f"kill rate {rate:.1f} % ({killed} of {total}; {n_eq} equivalent; {stillborn} did not compile)"
+          + (" -- only " + " ".join(sorted(only)) if only else ""))  # fmt: skip
     for m in survived:
         print("SURVIVED " + m.label())
     return 0 if rate >= a.min else 1

@@ -94,6 +94,38 @@ static void test_debounce_large_steps_do_not_overflow(void **state)
     assert_int_equal(d.count, -32767);
 }
 
+static void test_debounce_stays_within_pass_at_and_fail_at(void **state)
+{
+    egrfw_debounce_t d;
+    const egrfw_debounce_cfg_t c = deb(2, 2, 5, -3);
+    (void)state;
+    assert_int_equal(egrfw_debounce_init(&d, &c), EGRFW_OK);
+    assert_int_equal(egrfw_debounce_step(&d, EGRFW_TEST_PASS), EGRFW_TEST_NONE);  /* -2 */
+    assert_int_equal(egrfw_debounce_step(&d, EGRFW_TEST_PASS), EGRFW_TEST_PASS);  /* -4 -> -3 */
+    assert_int_equal(d.count, -3);
+    assert_int_equal(egrfw_debounce_step_n(&d, EGRFW_TEST_PASS, 200u), EGRFW_TEST_PASS);
+    assert_int_equal(d.count, -3);
+    assert_int_equal(egrfw_debounce_step_n(&d, EGRFW_TEST_FAIL, 200u), EGRFW_TEST_FAIL);
+    assert_int_equal(d.count, 5);
+}
+
+static void test_debounce_pass_at_zero_heals_on_the_first_pass(void **state)
+{
+    /* pass_at 0 is in range: the counter starts there, so one passed sample qualifies */
+    egrfw_debounce_t d;
+    const egrfw_debounce_cfg_t c = deb(1, 1, 2, 0);
+    (void)state;
+    assert_int_equal(egrfw_debounce_init(&d, &c), EGRFW_OK);
+    assert_int_equal(egrfw_debounce_step(&d, EGRFW_TEST_PASS), EGRFW_TEST_PASS);
+    assert_int_equal(d.result, EGRFW_TEST_PASS);
+    assert_int_equal(egrfw_debounce_step(&d, EGRFW_TEST_FAIL), EGRFW_TEST_PASS);
+    assert_int_equal(egrfw_debounce_step(&d, EGRFW_TEST_FAIL), EGRFW_TEST_FAIL);
+    egrfw_debounce_restart(&d);  /* counter at 0 = pass_at, result still failed */
+    assert_int_equal(d.result, EGRFW_TEST_FAIL);
+    assert_int_equal(egrfw_debounce_step(&d, EGRFW_TEST_PASS), EGRFW_TEST_PASS);
+    assert_int_equal(d.result, EGRFW_TEST_PASS);
+}
+
 static egrfw_window_cfg_t win(uint16_t n, uint16_t fail_n, uint16_t pass_n)
 {
     egrfw_window_cfg_t c;
@@ -119,6 +151,27 @@ static void test_window_init_names_the_field(void **state)
     assert_int_equal(egrfw_window_init(&w, &c), EGRFW_BAD(egrfw_window_cfg_t, pass_n));
     c = win(10u, 10u, 9u);
     assert_int_equal(egrfw_window_init(&w, &c), EGRFW_OK);
+    c = win(1u, 1u, 0u);  /* the smallest window */
+    assert_int_equal(egrfw_window_init(&w, &c), EGRFW_OK);
+}
+
+static void test_window_reset_is_a_fresh_start(void **state)
+{
+    egrfw_window_t w, fresh;
+    const egrfw_window_cfg_t c = win(10u, 8u, 1u);
+    int k;
+    (void)state;
+    assert_int_equal(egrfw_window_init(&w, &c), EGRFW_OK);
+    assert_int_equal(egrfw_window_init(&fresh, &c), EGRFW_OK);
+    for (k = 0; k < 15; k++) {  /* a block and a half, so the previous block holds failures */
+        (void)egrfw_window_step(&w, EGRFW_TEST_FAIL);
+    }
+    egrfw_window_reset(&w);
+    for (k = 0; k < 25; k++) {
+        const uint8_t s = (k % 4 == 3) ? EGRFW_TEST_PASS : EGRFW_TEST_FAIL;
+        assert_int_equal(egrfw_window_step(&w, s), egrfw_window_step(&fresh, s));
+        assert_int_equal(egrfw_window_count(&w), egrfw_window_count(&fresh));
+    }
 }
 
 static void test_window_counts_time_not_edges(void **state)
@@ -176,7 +229,10 @@ int main(void)
         cmocka_unit_test(test_debounce_counts_up_and_down),
         cmocka_unit_test(test_debounce_chatter_never_qualifies),
         cmocka_unit_test(test_debounce_large_steps_do_not_overflow),
+        cmocka_unit_test(test_debounce_stays_within_pass_at_and_fail_at),
+        cmocka_unit_test(test_debounce_pass_at_zero_heals_on_the_first_pass),
         cmocka_unit_test(test_window_init_names_the_field),
+        cmocka_unit_test(test_window_reset_is_a_fresh_start),
         cmocka_unit_test(test_window_counts_time_not_edges),
         cmocka_unit_test(test_window_slides_and_heals),
     };
