@@ -44,6 +44,14 @@ static void test_dtc_init_names_the_field(void **state)
     c = cfg_obd();
     c.aging_cycles = 0u;
     assert_int_equal(egrfw_dtc_init(&d, &c), EGRFW_BAD(egrfw_dtc_cfg_t, aging_cycles));
+    c.confirm_cycles = 10u;  /* the edges of the ranges are accepted */
+    c.wir_off_cycles = 1u;
+    c.aging_cycles = 1u;
+    assert_int_equal(egrfw_dtc_init(&d, &c), EGRFW_OK);
+    c.confirm_cycles = 1u;
+    c.wir_off_cycles = 255u;
+    c.aging_cycles = 255u;
+    assert_int_equal(egrfw_dtc_init(&d, &c), EGRFW_OK);
 }
 
 static void test_dtc_table_codes(void **state)
@@ -197,6 +205,14 @@ static void test_dtc_failure_restarts_healing_and_aging(void **state)
     egrfw_dtc_report(&d, id, EGRFW_TEST_PASS, NULL);
     egrfw_dtc_new_cycle(&d, 1u);  /* lamp off (one cycle), first aging count */
     assert_int_equal(d.mem.entry[id].aging, 1);
+    assert_int_equal(d.mem.entry[id].pass_cycles, 0);  /* < wir_off_cycles: restorable */
+    {
+        egrfw_dtc_t e;
+        egrfw_dtc_nvm_t nvm;
+        assert_int_equal(egrfw_dtc_init(&e, &c), EGRFW_OK);
+        egrfw_dtc_save(&d, &nvm);
+        assert_int_equal(egrfw_dtc_restore(&e, &nvm), EGRFW_OK);
+    }
     egrfw_dtc_report(&d, id, EGRFW_TEST_FAIL, NULL);  /* fails again */
     assert_int_equal(d.mem.entry[id].aging, 0);
     assert_true((ST(d, id) & EGRFW_DTC_WIR) == 0);  /* a lamp needs two cycles again */
@@ -243,6 +259,144 @@ static void test_dtc_clear_and_bad_ids(void **state)
     assert_int_equal(ST(d, EGRFW_DTC_POS_HIGH), EGRFW_DTC_CLEARED);
 }
 
+static void assert_no_frame(const egrfw_freeze_frame_t *f)
+{
+    const float *v = &f->t_s;  /* seven floats: zeros mean no frame */
+    for (int k = 0; k < (int)(sizeof *f / sizeof(float)); k++) {
+        assert_true(v[k] == 0.0f);
+    }
+}
+
+static void assert_entry_equal(const egrfw_dtc_entry_t *a, const egrfw_dtc_entry_t *b)
+{
+    assert_memory_equal(&a->ff, &b->ff, sizeof(egrfw_freeze_frame_t));  /* floats only: no padding */
+    assert_int_equal(a->occurrences, b->occurrences);
+    assert_int_equal(a->status, b->status);
+    assert_int_equal(a->fail_cycles, b->fail_cycles);
+    assert_int_equal(a->pass_cycles, b->pass_cycles);
+    assert_int_equal(a->aging, b->aging);
+}
+
+/* a clear request leaves the entry as a new ECU has it, whatever state it was in */
+static void test_dtc_clear_gives_a_new_entry(void **state)
+{
+    egrfw_dtc_t d, fresh;
+    egrfw_dtc_cfg_t c = cfg_obd();
+    const egrfw_freeze_frame_t f = frame(4.0f);
+    const uint8_t id = EGRFW_DTC_POS_LOW;
+    (void)state;
+    assert_int_equal(egrfw_dtc_init(&fresh, &c), EGRFW_OK);
+    assert_int_equal(egrfw_dtc_init(&d, &c), EGRFW_OK);
+    egrfw_dtc_report(&d, id, EGRFW_TEST_FAIL, &f);
+    egrfw_dtc_new_cycle(&d, 1u);
+    egrfw_dtc_report(&d, id, EGRFW_TEST_FAIL, &f);  /* confirmed, lamp on */
+    egrfw_dtc_new_cycle(&d, 1u);
+    egrfw_dtc_report(&d, id, EGRFW_TEST_PASS, NULL);
+    egrfw_dtc_new_cycle(&d, 1u);  /* one passed cycle towards the lamp off */
+    assert_int_equal(d.mem.entry[id].pass_cycles, 1);
+    egrfw_dtc_clear(&d, id);
+    assert_entry_equal(&d.mem.entry[id], &fresh.mem.entry[id]);
+    assert_no_frame(&d.mem.entry[id].ff);
+}
+
+/* the freeze frame and the occurrences of a confirmed DTC age out with it: all zeros */
+static void test_dtc_aging_drops_the_freeze_frame(void **state)
+{
+    egrfw_dtc_t d;
+    egrfw_dtc_cfg_t c = cfg_obd();
+    const egrfw_freeze_frame_t f = frame(4.0f);
+    const uint8_t id = EGRFW_DTC_POS_HIGH;
+    (void)state;
+    c.confirm_cycles = 1u;
+    c.wir_off_cycles = 1u;
+    c.aging_cycles = 1u;
+    assert_int_equal(egrfw_dtc_init(&d, &c), EGRFW_OK);
+    egrfw_dtc_report(&d, id, EGRFW_TEST_FAIL, &f);
+    egrfw_dtc_new_cycle(&d, 1u);
+    egrfw_dtc_report(&d, id, EGRFW_TEST_PASS, NULL);
+    egrfw_dtc_new_cycle(&d, 1u);  /* lamp off and aged out in the same cycle */
+    assert_int_equal(ST(d, id), EGRFW_DTC_TFSLC | EGRFW_DTC_TNCTOC);
+    assert_no_frame(&d.mem.entry[id].ff);
+    assert_int_equal(d.mem.entry[id].occurrences, 0);
+    assert_int_equal(d.mem.entry[id].fail_cycles, 0);
+    assert_int_equal(d.mem.entry[id].pass_cycles, 0);
+}
+
+/* only a confirmed DTC ages: a pending one keeps its frame and count through warm-ups */
+static void test_dtc_unconfirmed_does_not_age(void **state)
+{
+    egrfw_dtc_t d;
+    egrfw_dtc_cfg_t c = cfg_obd();
+    const egrfw_freeze_frame_t f = frame(6.0f);
+    const uint8_t id = EGRFW_DTC_DEVIATION;
+    (void)state;
+    c.aging_cycles = 1u;
+    assert_int_equal(egrfw_dtc_init(&d, &c), EGRFW_OK);
+    egrfw_dtc_report(&d, id, EGRFW_TEST_FAIL, &f);
+    egrfw_dtc_new_cycle(&d, 1u);
+    for (int k = 0; k < 2; k++) {
+        egrfw_dtc_report(&d, id, EGRFW_TEST_PASS, NULL);
+        egrfw_dtc_new_cycle(&d, 1u);
+    }
+    assert_int_equal(ST(d, id), EGRFW_DTC_TFSLC | EGRFW_DTC_TNCTOC);
+    assert_int_equal(d.mem.entry[id].occurrences, 1);
+    ASSERT_NEAR(d.mem.entry[id].ff.t_s, 6.0f, 0.0f);
+    ASSERT_NEAR(d.mem.entry[id].ff.current_A, 5.0f, 0.0f);
+    assert_int_equal(d.mem.entry[id].aging, 0);
+    assert_int_equal(d.mem.entry[id].pass_cycles, 0);  /* counted only while the lamp is on */
+}
+
+/* the lamp goes off after wir_off_cycles CONSECUTIVE passed cycles: a failure restarts them */
+static void test_dtc_lamp_off_needs_consecutive_passed_cycles(void **state)
+{
+    egrfw_dtc_t d;
+    const egrfw_dtc_cfg_t c = cfg_obd();
+    const uint8_t id = EGRFW_DTC_JAM_CLOSED;
+    int k;
+    (void)state;
+    assert_int_equal(egrfw_dtc_init(&d, &c), EGRFW_OK);
+    confirm(&d, id);
+    egrfw_dtc_new_cycle(&d, 0u);
+    for (k = 0; k < 2; k++) {
+        egrfw_dtc_report(&d, id, EGRFW_TEST_PASS, NULL);
+        egrfw_dtc_new_cycle(&d, 0u);
+    }
+    egrfw_dtc_report(&d, id, EGRFW_TEST_FAIL, NULL);
+    egrfw_dtc_new_cycle(&d, 0u);
+    for (k = 0; k < 2; k++) {
+        egrfw_dtc_report(&d, id, EGRFW_TEST_PASS, NULL);
+        egrfw_dtc_new_cycle(&d, 0u);
+        assert_true((ST(d, id) & EGRFW_DTC_WIR) != 0);
+    }
+    egrfw_dtc_report(&d, id, EGRFW_TEST_PASS, NULL);
+    egrfw_dtc_new_cycle(&d, 0u);
+    assert_true((ST(d, id) & EGRFW_DTC_WIR) == 0);
+    /* the memory the block leaves is one it accepts back */
+    egrfw_dtc_t e;
+    egrfw_dtc_nvm_t nvm;
+    assert_int_equal(egrfw_dtc_init(&e, &c), EGRFW_OK);
+    egrfw_dtc_save(&d, &nvm);
+    assert_int_equal(egrfw_dtc_restore(&e, &nvm), EGRFW_OK);
+}
+
+/* an unknown id reads as 0, whatever lies beyond the memory */
+static void test_dtc_unknown_id_reads_nothing(void **state)
+{
+    struct {
+        egrfw_dtc_t d;
+        uint8_t beyond[64];
+    } g;
+    const egrfw_dtc_cfg_t c = cfg_obd();
+    (void)state;
+    memset(&g, 0xA5, sizeof g);
+    assert_int_equal(egrfw_dtc_init(&g.d, &c), EGRFW_OK);
+    g.d.mem.cycles = 0xFFFFFFFFu;
+    assert_int_equal(egrfw_dtc_status(&g.d, EGRFW_DTC_COUNT), 0);
+    assert_int_equal(egrfw_dtc_status(&g.d, EGRFW_DTC_ALL), 0);
+    assert_int_equal(egrfw_dtc_code(EGRFW_DTC_COUNT), 0);
+    assert_int_equal(egrfw_dtc_code(EGRFW_DTC_ALL), 0);
+}
+
 static void test_dtc_status_invariants(void **state)
 {
     (void)state;
@@ -281,6 +435,13 @@ static void test_dtc_random_operations_keep_the_invariants(void **state)
             egrfw_dtc_new_cycle(&d, (uint8_t)(op & 1u));
         } else if ((x & 63u) == 0u) {
             egrfw_dtc_clear(&d, id);
+        }
+        if (k % 97 == 0) {  /* the memory is always one that restore accepts */
+            egrfw_dtc_t e;
+            egrfw_dtc_nvm_t nvm;
+            assert_int_equal(egrfw_dtc_init(&e, &c), EGRFW_OK);
+            egrfw_dtc_save(&d, &nvm);
+            assert_int_equal(egrfw_dtc_restore(&e, &nvm), EGRFW_OK);
         }
         for (uint8_t j = 0u; j < 3u; j++) {
             const uint8_t s = ST(d, j);
@@ -354,6 +515,11 @@ int main(void)
         cmocka_unit_test(test_dtc_failure_restarts_healing_and_aging),
         cmocka_unit_test(test_dtc_single_trip_and_occurrence_saturation),
         cmocka_unit_test(test_dtc_clear_and_bad_ids),
+        cmocka_unit_test(test_dtc_clear_gives_a_new_entry),
+        cmocka_unit_test(test_dtc_aging_drops_the_freeze_frame),
+        cmocka_unit_test(test_dtc_unconfirmed_does_not_age),
+        cmocka_unit_test(test_dtc_lamp_off_needs_consecutive_passed_cycles),
+        cmocka_unit_test(test_dtc_unknown_id_reads_nothing),
         cmocka_unit_test(test_dtc_status_invariants),
         cmocka_unit_test(test_dtc_random_operations_keep_the_invariants),
         cmocka_unit_test(test_dtc_save_restore),
