@@ -55,6 +55,113 @@ static void test_thermal_init_names_the_field(void **state)
     assert_int_equal(egrfw_thermal_init(&t, &c, TS), EGRFW_OK);
 }
 
+/* on each edge of each range, just inside and just outside */
+static void test_thermal_init_range_edges(void **state)
+{
+    egrfw_thermal_t t;
+    egrfw_thermal_cfg_t c = cfg_winding();
+    (void)state;
+    c.t_amb_C = -60.0f;
+    assert_int_equal(egrfw_thermal_init(&t, &c, TS), EGRFW_OK);
+    c.t_amb_C = -60.01f;
+    assert_int_equal(egrfw_thermal_init(&t, &c, TS), EGRFW_BAD(egrfw_thermal_cfg_t, t_amb_C));
+    c = cfg_winding();
+    c.tau_s = 1.0e4f;
+    assert_int_equal(egrfw_thermal_init(&t, &c, TS), EGRFW_OK);
+    c.tau_s = 1.001e4f;
+    assert_int_equal(egrfw_thermal_init(&t, &c, TS), EGRFW_BAD(egrfw_thermal_cfg_t, tau_s));
+    c.tau_s = TS;  /* one step */
+    assert_int_equal(egrfw_thermal_init(&t, &c, TS), EGRFW_OK);
+    /* i_floor^2 r rth must stay below t_trip - t_amb: equal is refused (exact in float) */
+    c = cfg_winding();
+    c.r_ohm = 0.125f;
+    c.rth_K_per_W = 4.0f;
+    c.t_amb_C = 120.0f;
+    c.t_derate_C = 140.0f;
+    c.t_trip_C = 152.0f;
+    c.i_floor_A = 8.0f;  /* 64 * 0.5 = 32 K = 152 - 120 */
+    assert_int_equal(egrfw_thermal_init(&t, &c, TS), EGRFW_BAD(egrfw_thermal_cfg_t, i_floor_A));
+    c.i_floor_A = 7.99f;
+    assert_int_equal(egrfw_thermal_init(&t, &c, TS), EGRFW_OK);
+}
+
+/* the estimate held at a temperature: a NaN sample leaves it where it is */
+static float at(egrfw_thermal_t *t, float t_C, float i_max_A)
+{
+    t->t_C = t_C;
+    return egrfw_thermal_step(t, (float)NAN, i_max_A);
+}
+
+/* trip AT t_trip (limit i_floor exactly), heal only BELOW t_derate (limit i_max) */
+static void test_thermal_edges_of_the_trip_and_the_derating(void **state)
+{
+    egrfw_thermal_t t;
+    egrfw_thermal_cfg_t c = cfg_winding();
+    (void)state;
+    /* numbers where the derating line at t_trip rounds away from i_floor */
+    c.r_ohm = 0.125f;
+    c.rth_K_per_W = 4.0f;
+    c.t_amb_C = 20.0f;
+    c.t_derate_C = 53.86f;
+    c.t_trip_C = 58.79f;
+    c.i_floor_A = 3.36f;
+    assert_int_equal(egrfw_thermal_init(&t, &c, TS), EGRFW_OK);
+    assert_true(at(&t, c.t_trip_C, 38.93f) == c.i_floor_A);
+    assert_int_equal(t.result, EGRFW_TEST_FAIL);
+    assert_true(at(&t, c.t_derate_C, 38.93f) == 38.93f);
+    assert_int_equal(t.result, EGRFW_TEST_FAIL);  /* not healed at t_derate itself */
+    (void)at(&t, c.t_trip_C - 1.0e-3f, 38.93f);
+    assert_int_equal(t.result, EGRFW_TEST_FAIL);
+    (void)at(&t, c.t_derate_C - 1.0e-3f, 38.93f);
+    assert_int_equal(t.result, EGRFW_TEST_PASS);
+    (void)at(&t, c.t_trip_C - 1.0e-3f, 38.93f);
+    assert_int_equal(t.result, EGRFW_TEST_PASS);  /* kept until the trip */
+}
+
+/* the slow part at the 2 kHz position task: the estimate reaches its steady state (a plain
+ * sum stalls where k (target - T) is below half an ulp of T) */
+static void test_thermal_reaches_the_steady_state_at_a_long_time_constant(void **state)
+{
+    egrfw_thermal_t t;
+    egrfw_thermal_cfg_t c = cfg_winding();
+    const float ts = 5.0e-4f;
+    (void)state;
+    c.tau_s = 60.0f;
+    assert_int_equal(egrfw_thermal_init(&t, &c, ts), EGRFW_OK);
+    for (int k = 0; k < (int)(600.0f / ts); k++) {  /* 10 time constants */
+        (void)egrfw_thermal_step(&t, 100.0f, 20.0f);  /* 10 A: 50 K */
+    }
+    ASSERT_NEAR(t.t_C, 170.0f, 0.01f);
+    for (int k = 0; k < (int)(600.0f / ts); k++) {
+        (void)egrfw_thermal_step(&t, 0.0f, 20.0f);
+    }
+    ASSERT_NEAR(t.t_C, 120.0f, 0.01f);
+}
+
+/* reset is a power-up: from any state the estimate then follows a fresh instance's bit for bit */
+static void test_thermal_reset_is_a_fresh_start(void **state)
+{
+    egrfw_thermal_t t, fresh;
+    egrfw_thermal_cfg_t c = cfg_winding();
+    const float ts = 5.0e-4f;
+    int differs = 0;
+    (void)state;
+    c.tau_s = 60.0f;
+    assert_int_equal(egrfw_thermal_init(&t, &c, ts), EGRFW_OK);
+    assert_int_equal(egrfw_thermal_init(&fresh, &c, ts), EGRFW_OK);
+    for (int k = 0; k < 1000; k++) {
+        (void)egrfw_thermal_step(&t, 400.0f, 20.0f);
+    }
+    egrfw_thermal_reset(&t);
+    assert_true(t.i_lim_A >= 20.0f);  /* no limit before the first step */
+    for (int k = 0; k < 1000; k++) {
+        const float a = egrfw_thermal_step(&t, 100.0f, 20.0f), b = egrfw_thermal_step(&fresh, 100.0f, 20.0f);
+        assert_true(a == b);
+        differs |= t.t_C != fresh.t_C;
+    }
+    assert_false(differs);
+}
+
 static void run(egrfw_thermal_t *t, float i_A, float seconds)
 {
     const int n = (int)(seconds / TS);
@@ -147,6 +254,10 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_thermal_init_names_the_field),
+        cmocka_unit_test(test_thermal_init_range_edges),
+        cmocka_unit_test(test_thermal_edges_of_the_trip_and_the_derating),
+        cmocka_unit_test(test_thermal_reaches_the_steady_state_at_a_long_time_constant),
+        cmocka_unit_test(test_thermal_reset_is_a_fresh_start),
         cmocka_unit_test(test_thermal_first_order_response),
         cmocka_unit_test(test_thermal_derates_before_it_trips),
         cmocka_unit_test(test_thermal_trips_on_excess_current_and_heals_when_cool),
