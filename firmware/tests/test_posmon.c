@@ -58,6 +58,62 @@ static void steps(egrfw_posmon_t *m, uint16_t adc, int n)
     }
 }
 
+static void test_posmon_init_range_edges(void **state)
+{
+    egrfw_posmon_t m;
+    egrfw_posmon_cfg_t c = cfg_default();
+    (void)state;
+    c.jump_counts = 1u;
+    c.still_n = 1u;
+    c.stuck_i_min_A = 0.0f;
+    c.adc_max = (uint16_t)(c.adc_min + 1u);
+    assert_int_equal(egrfw_posmon_init(&m, &c), EGRFW_OK);
+}
+
+/* reset: every test starts over, nothing of the old state leaks into the new verdicts */
+static void test_posmon_reset_starts_every_test_over(void **state)
+{
+    egrfw_posmon_t m;
+    egrfw_posmon_cfg_t c = cfg_default();
+    int k;
+    (void)state;
+    c.stuck_deb.fail_at = 1;
+    assert_int_equal(egrfw_posmon_init(&m, &c), EGRFW_OK);
+    steps(&m, 0u, 20);      /* low: counter and window failed */
+    steps(&m, 2000u, 20);   /* high too */
+    steps(&m, 500u, 1);
+    steps(&m, 600u, 1);     /* a jump */
+    for (k = 0; k < 20; k++) {
+        egrfw_posmon_step(&m, 600u, 0.01f, 5.0f, 1u);  /* stuck, and still */
+    }
+    assert_int_equal(egrfw_posmon_low(&m), EGRFW_TEST_FAIL);
+    assert_int_equal(egrfw_posmon_high(&m), EGRFW_TEST_FAIL);
+    assert_int_equal(m.jump.result, EGRFW_TEST_FAIL);
+    assert_int_equal(m.stuck.result, EGRFW_TEST_FAIL);
+    assert_true(egrfw_posmon_still(&m));
+    egrfw_posmon_reset(&m);
+    assert_int_equal(egrfw_posmon_low(&m), EGRFW_TEST_NONE);
+    assert_int_equal(egrfw_posmon_high(&m), EGRFW_TEST_NONE);
+    assert_int_equal(m.jump.result, EGRFW_TEST_NONE);
+    assert_int_equal(m.stuck.result, EGRFW_TEST_NONE);
+    assert_int_equal(egrfw_window_count(&m.low_win), 0u);
+    assert_int_equal(egrfw_window_count(&m.high_win), 0u);
+    assert_int_equal(egrfw_window_count(&m.jump), 0u);
+    ASSERT_NEAR(m.travel_pct, 0.0f, 0.0f);
+    assert_false(egrfw_posmon_still(&m));
+    /* the first sample after a reset has nothing to compare: no jump, not still */
+    egrfw_posmon_step(&m, 900u, 0.01f, 5.0f, 1u);
+    assert_int_equal(m.jump.result, EGRFW_TEST_NONE);
+    assert_int_equal(egrfw_window_count(&m.jump), 0u);
+    assert_int_equal(m.stuck.result, EGRFW_TEST_NONE);
+    assert_false(egrfw_posmon_still(&m));
+    /* one in range: the window passes at once, the counter has not qualified: not passed yet */
+    assert_int_equal(m.low_win.result, EGRFW_TEST_PASS);
+    assert_int_equal(m.low.result, EGRFW_TEST_NONE);
+    assert_int_equal(egrfw_posmon_low(&m), EGRFW_TEST_NONE);
+    assert_int_equal(egrfw_posmon_high(&m), EGRFW_TEST_NONE);
+}
+
 static void test_posmon_range_counter(void **state)
 {
     egrfw_posmon_t m;
@@ -137,10 +193,52 @@ static void test_posmon_still(void **state)
     assert_true(egrfw_posmon_still(&m));
     steps(&m, 501u, 1);
     assert_false(egrfw_posmon_still(&m));
-    steps(&m, 501u, c.still_n);
+    steps(&m, 501u, c.still_n - 1);  /* the count starts over at the change */
+    assert_false(egrfw_posmon_still(&m));
+    steps(&m, 501u, 1);
     assert_true(egrfw_posmon_still(&m));
     steps(&m, 0u, 1);
     assert_false(egrfw_posmon_still(&m));
+    /* out of range and back: it starts over, the first sample has nothing to compare */
+    steps(&m, 501u, c.still_n);
+    assert_false(egrfw_posmon_still(&m));
+    steps(&m, 501u, 1);
+    assert_true(egrfw_posmon_still(&m));
+}
+
+/* stuck: EMF travel MORE than stuck_pct without a count, at stuck_i_min_A of current or more */
+static void test_posmon_stuck_edges(void **state)
+{
+    egrfw_posmon_t m;
+    egrfw_posmon_cfg_t c = cfg_default();
+    int k;
+    (void)state;
+    c.stuck_pct = 4.0f;
+    c.pct_per_Vs_min = 1.0f;
+    c.stuck_i_min_A = 2.0f;
+    c.stuck_deb.inc = 1;
+    c.stuck_deb.fail_at = 1;  /* the first failed sample qualifies */
+    assert_int_equal(egrfw_posmon_init(&m, &c), EGRFW_OK);
+    steps(&m, 500u, 1);
+    for (k = 0; k < 16; k++) {  /* 16 x 0.25 % = exactly stuck_pct: not more */
+        egrfw_posmon_step(&m, 500u, 0.25f, c.stuck_i_min_A, 1u);
+    }
+    ASSERT_NEAR(m.travel_pct, 4.0f, 0.0f);
+    assert_int_equal(m.stuck.result, EGRFW_TEST_NONE);
+    egrfw_posmon_step(&m, 500u, 0.25f, c.stuck_i_min_A, 1u);
+    assert_int_equal(m.stuck.result, EGRFW_TEST_FAIL);
+    for (k = 0; k < 100; k++) {
+        egrfw_posmon_step(&m, 500u, 0.25f, c.stuck_i_min_A, 1u);
+    }
+    ASSERT_NEAR(m.travel_pct, 2.0f * c.stuck_pct, 0.0f);  /* bounded at twice the threshold */
+    /* below stuck_i_min_A the test does not run: no travel counted */
+    egrfw_posmon_reset(&m);
+    steps(&m, 500u, 1);
+    for (k = 0; k < 30; k++) {
+        egrfw_posmon_step(&m, 500u, 0.25f, 1.99f, 1u);
+    }
+    ASSERT_NEAR(m.travel_pct, 0.0f, 0.0f);
+    assert_int_equal(m.stuck.result, EGRFW_TEST_NONE);
 }
 
 static void test_posmon_stuck(void **state)
@@ -202,6 +300,9 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_posmon_init_names_the_field),
+        cmocka_unit_test(test_posmon_init_range_edges),
+        cmocka_unit_test(test_posmon_reset_starts_every_test_over),
+        cmocka_unit_test(test_posmon_stuck_edges),
         cmocka_unit_test(test_posmon_range_counter),
         cmocka_unit_test(test_posmon_range_intermittent),
         cmocka_unit_test(test_posmon_jump),
