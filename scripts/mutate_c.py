@@ -15,8 +15,8 @@ the mutants the cmocka tests left alive (slow). --tests runs only the named test
 
 Proven equivalent mutants are listed in scripts/mutate_c_equivalents.txt (--equivalents), one
 a line: `file.c | code before | code after | why it cannot change behaviour`, the code as the
-SURVIVED line prints it; an entry covers every mutant of that file with that text. They are not
-run, and the kill rate is killed / (mutants - equivalents). Exit status 0 if the kill rate is
+SURVIVED line prints it; `file.c@2` when the same line of code is in the file more than once
+(the second one; an entry without it for such a line is refused). They are not run, and the kill rate is killed / (mutants - equivalents). Exit status 0 if the kill rate is
 at least --min (90 %). Not part of scripts/test.sh: a full run takes an hour on two cores.
 """
 
@@ -47,9 +47,11 @@ class Mutant:
     rule: str
     before: str
     after: str
+    nth: int = 1  # the line's text is the nth of its kind in the file (equivalents name it)
 
     def label(self) -> str:
-        return f"{self.file.name}:{self.line} [{self.rule}] {self.before.strip()}  ->  {self.after.strip()}"
+        where = f"{self.file.name}:{self.line}" + (f" ({self.file.name}@{self.nth})" if self.nth > 1 else "")
+        return f"{where} [{self.rule}] {self.before.strip()}  ->  {self.after.strip()}"
 
 
 # (name, pattern, replacement): each match in a line gives one mutant
@@ -83,7 +85,9 @@ def code_part(line: str) -> str:
 
 def mutants_of(file: Path, lines_only: set[int] | None) -> Iterator[Mutant]:
     in_comment = False
+    seen: dict[str, int] = {}
     for k, line in enumerate(file.read_text().splitlines(), 1):
+        nth = seen[line.strip()] = seen.get(line.strip(), 0) + 1
         stripped = line.strip()
         starts = in_comment
         if "/*" in line and "*/" not in line.split("/*", 1)[1]:
@@ -98,20 +102,20 @@ def mutants_of(file: Path, lines_only: set[int] | None) -> Iterator[Mutant]:
         rest = line[len(code) :]
         for name, pat, rep in SWAPS:
             for m in re.finditer(pat, code):
-                yield Mutant(file, k, name, line, code[: m.start()] + rep + code[m.end() :] + rest)
+                yield Mutant(file, k, name, line, code[: m.start()] + rep + code[m.end() :] + rest, nth)
         for m in FLOAT.finditer(code):
             v = float(m.group(1))
             new = "1.0" if v == 0.0 else repr(v * 1.5)
-            yield Mutant(file, k, "const", line, code[: m.start()] + new + "f" + code[m.end() :] + rest)
+            yield Mutant(file, k, "const", line, code[: m.start()] + new + "f" + code[m.end() :] + rest, nth)
         for m in UINT.finditer(code):
             v = int(m.group(1))
-            yield Mutant(file, k, "const", line, code[: m.start()] + f"{v + 1}u" + code[m.end() :] + rest)
+            yield Mutant(file, k, "const", line, code[: m.start()] + f"{v + 1}u" + code[m.end() :] + rest, nth)
         if STATEMENT.match(code) and not re.match(r"^\s*(return|const|static|float|int|uint|egrfw_\w+_t)\b", code):
-            yield Mutant(file, k, "delete", line, re.sub(r"\S.*", ";", line, count=1))
+            yield Mutant(file, k, "delete", line, re.sub(r"\S.*", ";", line, count=1), nth)
         m = IF.search(code.rstrip())
         if m:
             neg = f"{m.group(1)} (!({m.group(2)})){m.group(3) or ''}"
-            yield Mutant(file, k, "negate", line, code[: m.start()] + neg + rest)
+            yield Mutant(file, k, "negate", line, code[: m.start()] + neg + rest, nth)
 
 
 def changed_lines(file: Path, rev: str) -> set[int]:
@@ -198,7 +202,7 @@ def pytest_survives(mutant: Mutant, selection: str) -> bool:
 
 
 def read_equivalents(path: Path) -> dict[tuple[str, str, str], str]:
-    """(file, code before, code after) -> the reason the mutant is equivalent."""
+    """(file[@n], code before, code after) -> the reason the mutant is equivalent."""
     out: dict[tuple[str, str, str], str] = {}
     if not path.is_file():
         return out
@@ -212,8 +216,21 @@ def read_equivalents(path: Path) -> dict[tuple[str, str, str], str]:
     return out
 
 
+def normal(key: tuple[str, str, str]) -> tuple[str, str, str]:
+    """file.c means file.c@1."""
+    return key if "@" in key[0] else (f"{key[0]}@1", key[1], key[2])
+
+
 def equivalent_key(m: Mutant) -> tuple[str, str, str]:
-    return (m.file.name, m.before.strip(), m.after.strip())
+    return (f"{m.file.name}@{m.nth}", m.before.strip(), m.after.strip())
+
+
+def check_unique(todo: list[Mutant], equivalents: dict[tuple[str, str, str], str]) -> None:
+    """An entry without @n must name a line of code that is in its file once."""
+    repeated = {(m.file.name, m.before.strip()) for m in todo if m.nth > 1}
+    for name, before, _ in equivalents:
+        if "@" not in name and (name, before) in repeated:
+            raise SystemExit(f"{name}: '{before}' is in the file more than once: say which ({name}@1, @2 ...)")
 
 
 def main() -> int:
@@ -237,16 +254,18 @@ def main() -> int:
         only = changed_lines(f, a.since) if a.since else None
         todo += [m for m in mutants_of(f, only) if rules is None or m.rule in rules]
     equivalents = read_equivalents(a.equivalents)
-    used = {equivalent_key(m) for m in todo if equivalent_key(m) in equivalents}
+    check_unique(todo, equivalents)
+    reasons = {normal(k): v for k, v in equivalents.items()}
+    used = {equivalent_key(m) for m in todo if equivalent_key(m) in reasons}
     per_file: dict[str, list[int]] = {}
     for m in todo:
-        per_file.setdefault(m.file.name, [0, 0, 0])[2] += equivalent_key(m) in equivalents
-    todo = [m for m in todo if equivalent_key(m) not in equivalents]
+        per_file.setdefault(m.file.name, [0, 0, 0])[2] += equivalent_key(m) in reasons
+    todo = [m for m in todo if equivalent_key(m) not in reasons]
     n_eq = sum(s[2] for s in per_file.values())
     print(f"{len(todo) + n_eq} mutants in {len(files)} files, {n_eq} of them listed as equivalent (not run)")
     names = {f.name for f in files}
-    for key in sorted(set(equivalents) - used):
-        if key[0] in names and a.since is None and rules is None:
+    for key in sorted(set(reasons) - used):
+        if key[0].split("@")[0] in names and a.since is None and rules is None:
             print(f"  stale equivalent (no such mutant): {' | '.join(key)}")
     only = set(a.tests) if a.tests else None
     killed, survived, stillborn = 0, [], 0

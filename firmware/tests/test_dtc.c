@@ -395,6 +395,14 @@ static void test_dtc_unknown_id_reads_nothing(void **state)
     assert_int_equal(egrfw_dtc_status(&g.d, EGRFW_DTC_ALL), 0);
     assert_int_equal(egrfw_dtc_code(EGRFW_DTC_COUNT), 0);
     assert_int_equal(egrfw_dtc_code(EGRFW_DTC_ALL), 0);
+    /* and nothing writes past it */
+    memset(g.beyond, 0, sizeof g.beyond);
+    egrfw_dtc_new_cycle(&g.d, 1u);
+    egrfw_dtc_clear(&g.d, EGRFW_DTC_ALL);
+    egrfw_dtc_report(&g.d, EGRFW_DTC_COUNT, EGRFW_TEST_FAIL, NULL);
+    for (size_t k = 0; k < sizeof g.beyond; k++) {
+        assert_int_equal(g.beyond[k], 0);
+    }
 }
 
 static void test_dtc_status_invariants(void **state)

@@ -38,6 +38,7 @@ static void test_supplymon_init_names_the_field(void **state)
     CHECK(high_deb.pass_at, 3,
           (int32_t)(EGRFW_BAD(egrfw_debounce_cfg_t, pass_at) + offsetof(egrfw_supplymon_cfg_t, high_deb)));
     CHECK(over_V, 60.0f, EGRFW_OK);
+    CHECK(resume_n, 1u, EGRFW_OK);
 #undef CHECK
 }
 
@@ -80,6 +81,83 @@ static void test_supplymon_suspend_and_resume_with_hysteresis(void **state)
     run(&m, (float)NAN, 1);
     assert_true(m.suspend);
     assert_false(m.perf_ok);
+}
+
+/* the levels themselves: suspend BELOW under_V and ABOVE over_V, resume AT the resume levels */
+static void test_supplymon_levels_are_inclusive(void **state)
+{
+    egrfw_supplymon_t m;
+    const egrfw_supplymon_cfg_t c = cfg_default();
+    (void)state;
+    assert_int_equal(egrfw_supplymon_init(&m, &c), EGRFW_OK);
+    run(&m, c.under_V, 5);
+    assert_int_equal(m.suspend, 0);
+    run(&m, c.over_V, 5);
+    assert_int_equal(m.suspend, 0);
+    run(&m, c.over_V + 0.01f, 1);
+    assert_int_equal(m.suspend, 1);  /* the documented flag value */
+    run(&m, c.over_resume_V, c.resume_n);
+    assert_int_equal(m.suspend, 0);
+    run(&m, c.under_V - 0.01f, 1);
+    assert_int_equal(m.suspend, 1);
+    run(&m, c.under_resume_V, c.resume_n);
+    assert_int_equal(m.suspend, 0);
+}
+
+/* a new suspension before the resume starts the count over */
+static void test_supplymon_a_new_suspension_restarts_the_resume_count(void **state)
+{
+    egrfw_supplymon_t m;
+    const egrfw_supplymon_cfg_t c = cfg_default();
+    (void)state;
+    assert_int_equal(egrfw_supplymon_init(&m, &c), EGRFW_OK);
+    run(&m, 4.0f, 1);
+    run(&m, 12.0f, c.resume_n - 1);
+    run(&m, 4.0f, 1);
+    run(&m, 12.0f, c.resume_n - 1);
+    assert_int_equal(m.suspend, 1);
+    run(&m, 24.0f, 1);
+    run(&m, 12.0f, c.resume_n - 1);
+    assert_int_equal(m.suspend, 1);
+    run(&m, 12.0f, 1);
+    assert_int_equal(m.suspend, 0);
+}
+
+/* the DTC samples: failed BELOW under_V / ABOVE over_V, passed AT the resume levels */
+static void test_supplymon_dtc_levels(void **state)
+{
+    egrfw_supplymon_t m;
+    egrfw_supplymon_cfg_t c = cfg_default();
+    (void)state;
+    c.low_deb.fail_at = 1;
+    c.low_deb.pass_at = 0;
+    c.high_deb.fail_at = 1;
+    c.high_deb.pass_at = 0;
+    assert_int_equal(egrfw_supplymon_init(&m, &c), EGRFW_OK);
+    run(&m, c.under_V, 1);
+    assert_int_equal(m.low.result, EGRFW_TEST_NONE);  /* neither failed nor passed */
+    egrfw_supplymon_reset(&m);
+    run(&m, c.over_V, 1);
+    assert_int_equal(m.high.result, EGRFW_TEST_NONE);
+    egrfw_supplymon_reset(&m);
+    run(&m, c.under_resume_V, 1);
+    assert_int_equal(m.low.result, EGRFW_TEST_PASS);
+    run(&m, c.under_V - 0.01f, 1);
+    assert_int_equal(m.low.result, EGRFW_TEST_FAIL);
+    run(&m, c.under_resume_V, 1);
+    assert_int_equal(m.low.result, EGRFW_TEST_PASS);
+    egrfw_supplymon_reset(&m);
+    run(&m, c.over_V + 0.01f, 1);
+    assert_int_equal(m.high.result, EGRFW_TEST_FAIL);
+    run(&m, c.over_resume_V, 1);
+    assert_int_equal(m.high.result, EGRFW_TEST_PASS);
+    /* reset from failed: no verdict */
+    run(&m, c.over_V + 0.01f, 1);
+    run(&m, c.under_V - 0.01f, 1);
+    egrfw_supplymon_reset(&m);
+    assert_int_equal(m.low.result, EGRFW_TEST_NONE);
+    assert_int_equal(m.high.result, EGRFW_TEST_NONE);
+    assert_int_equal(m.suspend, 0);
 }
 
 static void test_supplymon_dtcs_are_slow_and_heal(void **state)
@@ -139,6 +217,11 @@ static void test_supplymon_performance_enable(void **state)
     egrfw_supplymon_reset(&m);
     assert_int_equal(m.powerup, c.powerup_n);
     assert_false(m.perf_ok);
+    /* at suppress_V itself: not suppressed */
+    run(&m, 12.0f, c.powerup_n);
+    assert_true(m.perf_ok);
+    egrfw_supplymon_step(&m, c.suppress_V);
+    assert_int_equal(m.suppress, 0);
 }
 
 int main(void)
@@ -146,6 +229,9 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_supplymon_init_names_the_field),
         cmocka_unit_test(test_supplymon_suspend_and_resume_with_hysteresis),
+        cmocka_unit_test(test_supplymon_levels_are_inclusive),
+        cmocka_unit_test(test_supplymon_a_new_suspension_restarts_the_resume_count),
+        cmocka_unit_test(test_supplymon_dtc_levels),
         cmocka_unit_test(test_supplymon_dtcs_are_slow_and_heal),
         cmocka_unit_test(test_supplymon_performance_enable),
     };

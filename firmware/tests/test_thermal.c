@@ -153,7 +153,7 @@ static void test_thermal_reset_is_a_fresh_start(void **state)
         (void)egrfw_thermal_step(&t, 400.0f, 20.0f);
     }
     egrfw_thermal_reset(&t);
-    assert_true(t.i_lim_A >= 20.0f);  /* no limit before the first step */
+    assert_true(t.i_lim_A > 1.0e30f);  /* no limit before the first step */
     for (int k = 0; k < 1000; k++) {
         const float a = egrfw_thermal_step(&t, 100.0f, 20.0f), b = egrfw_thermal_step(&fresh, 100.0f, 20.0f);
         assert_true(a == b);
