@@ -5,7 +5,7 @@
  * for as long as the debounce says. Moves in progress are excluded: a setpoint change of
  * more than step_pct (accumulated, so a ramp counts too) allows move_n_per_pct samples per
  * % of change, plus move_n for a step beyond err_pct when no move is in progress (a ramp
- * extends by its own part only, so a valve that stops following it is still caught); every progress of
+ * extends by its own part only, so a valve that stops following it is still caught); every progress of more than
  * progress_pct towards the setpoint allows progress_n more and restarts the deviation
  * clock (a valve that ratchets towards its target is moving, not deviating).
  */
@@ -18,7 +18,7 @@
 
 typedef struct {
     float err_pct;               /* %: deviation beyond this fails, % (> 0) */
-    float progress_pct;          /* %: getting this much closer is progress, % (> 0) */
+    float progress_pct;          /* %: getting more than this much closer is progress, % (> 0) */
     float step_pct;              /* %: setpoint change that starts a move, % (>= 0) */
     float move_n_per_pct;        /* %: samples allowed per % of setpoint change (0..1000) */
     uint16_t move_n;             /* samples: samples allowed for any move */
