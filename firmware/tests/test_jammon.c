@@ -12,6 +12,8 @@ static egrfw_jammon_cfg_t cfg_default(void)
 
 #define BAD(field) EGRFW_BAD(egrfw_jammon_cfg_t, field)
 
+static void push(egrfw_jammon_t *m, uint16_t adc, float i, float err, int n);
+
 static void test_jammon_init_names_the_field(void **state)
 {
     egrfw_jammon_t m;
@@ -41,6 +43,155 @@ static void test_jammon_init_names_the_field(void **state)
     c.back_n = 0u;
     c.back_frac = 1.0f;
     assert_int_equal(egrfw_jammon_init(&m, &c), EGRFW_OK);
+    c.back_frac = 1.01f;
+    assert_int_equal(egrfw_jammon_init(&m, &c), BAD(back_frac));
+    /* the low edges */
+    c = cfg_default();
+    c.i_frac = 1.0e-3f;
+    c.back_frac = 0.0f;
+    c.move_counts = 1u;
+    c.stall_n = 1u;
+    c.push_n = 1u;
+    c.retries = 1u;
+    assert_int_equal(egrfw_jammon_init(&m, &c), EGRFW_OK);
+    c.i_frac = 0.9e-3f;
+    assert_int_equal(egrfw_jammon_init(&m, &c), BAD(i_frac));
+}
+
+/* at exactly i_frac of the limit it is a stall; a small limit (below 1 A) is a limit too;
+ * any error towards the current counts, none (at the setpoint) does not */
+static void test_jammon_stall_edges(void **state)
+{
+    egrfw_jammon_t m;
+    const egrfw_jammon_cfg_t c = cfg_default();
+    int k;
+    (void)state;
+    assert_int_equal(egrfw_jammon_init(&m, &c), EGRFW_OK);
+    for (k = 0; k < c.stall_n; k++) {
+        egrfw_jammon_step(&m, 300u, c.i_frac * 20.0f, 0.02f, 20.0f, 0u, 1u);
+    }
+    assert_int_equal(m.phase, EGRFW_JAM_BACK);
+    egrfw_jammon_reset(&m);
+    for (k = 0; k < c.stall_n; k++) {
+        egrfw_jammon_step(&m, 300u, 0.5f, 5.0f, 0.5f, 0u, 1u);
+    }
+    assert_int_equal(m.phase, EGRFW_JAM_BACK);
+    assert_int_equal(m.dir, 1);
+    ASSERT_NEAR(m.i_override_A, -c.back_frac * 0.5f, 0.0f);
+    for (k = 0; k < c.back_n; k++) {
+        egrfw_jammon_step(&m, 300u, 0.5f, 5.0f, 0.5f, 0u, 1u);
+    }
+    assert_int_equal(m.phase, EGRFW_JAM_PUSH);
+    ASSERT_NEAR(m.i_override_A, 0.5f, 0.0f);  /* the full (small) limit, opening */
+    egrfw_jammon_reset(&m);
+    for (k = 0; k < 1000; k++) {
+        egrfw_jammon_step(&m, 300u, 19.0f, 0.0f, 20.0f, 0u, 1u);  /* at the setpoint */
+        assert_int_equal(m.timer, 0u);
+        egrfw_jammon_step(&m, 300u, 19.0f, 10.0f, (float)NAN, 0u, 1u);  /* no limit known */
+        assert_int_equal(m.timer, 0u);
+    }
+    assert_int_equal(m.phase, EGRFW_JAM_IDLE);
+    for (k = 0; k < 1000; k++) {
+        egrfw_jammon_step(&m, 300u, 19.0f, 10.0f, (float)NAN, 0u, 1u);
+        egrfw_jammon_step(&m, 300u, 0.5f, 10.0f, -3.0f, 0u, 1u);  /* a negative limit is none */
+    }
+    assert_int_equal(m.phase, EGRFW_JAM_IDLE);
+    assert_int_equal(m.result, EGRFW_TEST_NONE);
+}
+
+/* a stall is stall_n samples in a row: one sample that is not starts it over */
+static void test_jammon_an_interrupted_stall_starts_over(void **state)
+{
+    egrfw_jammon_t m;
+    const egrfw_jammon_cfg_t c = cfg_default();
+    (void)state;
+    assert_int_equal(egrfw_jammon_init(&m, &c), EGRFW_OK);
+    push(&m, 300u, 19.0f, 10.0f, c.stall_n - 1);
+    push(&m, 300u, 5.0f, 10.0f, 1);
+    push(&m, 301u, 19.0f, 10.0f, c.stall_n - 1);
+    assert_int_equal(m.phase, EGRFW_JAM_IDLE);
+    push(&m, 301u, 19.0f, 10.0f, 1);
+    assert_int_equal(m.phase, EGRFW_JAM_BACK);
+    /* moving back by exactly move_counts in a stall is motion too */
+    egrfw_jammon_reset(&m);
+    push(&m, 300u, 19.0f, 10.0f, 10);
+    push(&m, (uint16_t)(300u - c.move_counts), 19.0f, 10.0f, 1);
+    assert_int_equal(m.result, EGRFW_TEST_PASS);
+    assert_int_equal(m.timer, 0u);
+}
+
+/* freed by a retry, then stuck again: a whole new stall and the whole number of tries */
+static void test_jammon_each_stall_gets_every_try(void **state)
+{
+    egrfw_jammon_t m;
+    const egrfw_jammon_cfg_t c = cfg_default();
+    int k;
+    (void)state;
+    assert_int_equal(egrfw_jammon_init(&m, &c), EGRFW_OK);
+    push(&m, 300u, 19.0f, 10.0f, c.stall_n + c.back_n + c.push_n + c.back_n);  /* one try failed */
+    assert_int_equal(m.tries, 1u);
+    assert_int_equal(m.phase, EGRFW_JAM_PUSH);
+    push(&m, 300u, 19.0f, 10.0f, 3);
+    push(&m, (uint16_t)(300u + c.move_counts), 19.0f, 10.0f, 1);  /* freed */
+    assert_int_equal(m.phase, EGRFW_JAM_IDLE);
+    assert_int_equal(m.timer, 0u);
+    /* stuck again at once: stall_n samples before the retry */
+    push(&m, 303u, 19.0f, 10.0f, c.stall_n - 1);
+    assert_int_equal(m.phase, EGRFW_JAM_IDLE);
+    push(&m, 303u, 19.0f, 10.0f, 1);
+    assert_int_equal(m.phase, EGRFW_JAM_BACK);
+    assert_int_equal(m.tries, 0u);
+    for (k = 0; k < 10000 && m.result != EGRFW_TEST_FAIL; k++) {
+        push(&m, 303u, 19.0f, 10.0f, 1);
+    }
+    assert_int_equal(k, c.retries * (c.back_n + c.push_n));
+}
+
+/* a back-off of one sample; none at all: straight back to the push after a try */
+static void test_jammon_short_and_no_back_off(void **state)
+{
+    egrfw_jammon_t m;
+    egrfw_jammon_cfg_t c = cfg_default();
+    int k, n_back = 0;
+    (void)state;
+    c.back_n = 1u;
+    assert_int_equal(egrfw_jammon_init(&m, &c), EGRFW_OK);
+    for (k = 0; k < 10000 && m.result != EGRFW_TEST_FAIL; k++) {
+        push(&m, 300u, 19.0f, 10.0f, 1);
+        n_back += m.phase == EGRFW_JAM_BACK;
+    }
+    assert_int_equal(n_back, c.retries);
+    c.back_n = 0u;
+    c.retries = 2u;
+    assert_int_equal(egrfw_jammon_init(&m, &c), EGRFW_OK);
+    for (k = 0; k < 10000 && m.result != EGRFW_TEST_FAIL; k++) {
+        push(&m, 300u, 19.0f, 10.0f, 1);
+        assert_int_not_equal(m.phase, EGRFW_JAM_BACK);
+    }
+    assert_int_equal(k, c.stall_n + 2 * c.push_n);
+}
+
+/* a non-finite current or error stops a retry in progress, as a fault does; reset is idle */
+static void test_jammon_non_finite_input_stops_the_retry(void **state)
+{
+    egrfw_jammon_t m;
+    const egrfw_jammon_cfg_t c = cfg_default();
+    (void)state;
+    assert_int_equal(egrfw_jammon_init(&m, &c), EGRFW_OK);
+    push(&m, 300u, 19.0f, 10.0f, c.stall_n + c.back_n + 1);
+    assert_int_equal(m.phase, EGRFW_JAM_PUSH);
+    egrfw_jammon_step(&m, 300u, (float)NAN, 10.0f, 20.0f, 0u, 1u);
+    assert_int_equal(m.phase, EGRFW_JAM_IDLE);
+    ASSERT_NEAR(m.i_override_A, 0.0f, 0.0f);
+    push(&m, 300u, 19.0f, 10.0f, c.stall_n + c.back_n + 1);
+    assert_int_equal(m.phase, EGRFW_JAM_PUSH);
+    egrfw_jammon_step(&m, 300u, 19.0f, (float)INFINITY, 20.0f, 0u, 1u);
+    assert_int_equal(m.phase, EGRFW_JAM_IDLE);
+    push(&m, 300u, 19.0f, 10.0f, c.stall_n + c.back_n + 1);
+    egrfw_jammon_reset(&m);
+    assert_int_equal(m.phase, EGRFW_JAM_IDLE);
+    ASSERT_NEAR(m.i_override_A, 0.0f, 0.0f);  /* no retry current */
+    assert_int_equal(m.timer, 0u);
 }
 
 /* the valve held at adc, the controller pushing with i towards an error err */
@@ -182,6 +333,11 @@ int main(void)
         cmocka_unit_test(test_jammon_freed_by_the_retry),
         cmocka_unit_test(test_jammon_what_is_not_a_stall),
         cmocka_unit_test(test_jammon_interrupted_retry_and_no_back_off),
+        cmocka_unit_test(test_jammon_stall_edges),
+        cmocka_unit_test(test_jammon_an_interrupted_stall_starts_over),
+        cmocka_unit_test(test_jammon_each_stall_gets_every_try),
+        cmocka_unit_test(test_jammon_short_and_no_back_off),
+        cmocka_unit_test(test_jammon_non_finite_input_stops_the_retry),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

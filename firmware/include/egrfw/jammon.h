@@ -20,7 +20,7 @@
 #define EGRFW_JAM_PUSH 2
 
 typedef struct {
-    float i_frac;                /* stall: |current| at least this fraction of the limit, (0, 1] */
+    float i_frac;                /* stall: |current| at least this fraction of the limit, [1e-3, 1] */
     float back_frac;             /* retry: back-off current, fraction of the limit, [0, 1] */
     uint16_t move_counts;        /* counts: a change of this many counts is motion (>= 1) */
     uint16_t stall_n;            /* samples: samples of stall before the retry (>= 1) */
