@@ -1,4 +1,5 @@
 #include <math.h>
+#include <string.h>
 #include "test_util.h"
 #include "egrfw/endstop.h"
 #include "egrfw/diag.h"
@@ -36,6 +37,12 @@ static void test_endstop_init_names_the_field(void **state)
     CHECK(learn, 0.0f, BAD(learn));
     CHECK(learn, 2.0f, BAD(learn));
     CHECK(closed_max, 6u, EGRFW_OK);  /* a one-count window */
+    CHECK(open_max, 980u, EGRFW_OK);
+    CHECK(still_n, 1u, EGRFW_OK);
+    CHECK(learn, 1.0e-6f, EGRFW_OK);
+    CHECK(learn, 0.9e-6f, BAD(learn));
+    CHECK(learn, 1.0f, EGRFW_OK);
+    CHECK(learn, 1.01f, BAD(learn));
 #undef CHECK
 }
 
@@ -159,6 +166,101 @@ static void test_endstop_save_restore(void **state)
     ASSERT_NEAR(m.learned.closed_adc, 13.0f, 0.0f);  /* unchanged */
 }
 
+/* the limits themselves: a setpoint AT park_pct / open_pct, a current AT park_max_A /
+ * hold_min_A, a reading AT the window's ends all count; the open stop needs a reading
+ * beyond closed_max */
+static void test_endstop_edges(void **state)
+{
+    egrfw_endstop_t m;
+    const egrfw_endstop_cfg_t c = cfg_default();
+    const int n = 4 * c.still_n + 1;
+    (void)state;
+    assert_int_equal(egrfw_endstop_init(&m, &c), EGRFW_OK);
+    run(&m, 12u, c.park_pct, c.park_max_A, 1u, c.still_n + 1);
+    assert_int_equal(m.closed_result, EGRFW_TEST_PASS);
+    egrfw_endstop_reset(&m);
+    run(&m, c.closed_min, 0.0f, 0.0f, 0u, c.still_n + 1);
+    assert_int_equal(m.closed_result, EGRFW_TEST_PASS);
+    egrfw_endstop_reset(&m);
+    run(&m, c.closed_max, 0.0f, 0.0f, 0u, c.still_n + 1);
+    assert_int_equal(m.closed_result, EGRFW_TEST_PASS);
+    egrfw_endstop_reset(&m);
+    run(&m, (uint16_t)(c.closed_min - 1u), 0.0f, 0.0f, 0u, c.still_n + 1);
+    assert_int_equal(m.closed_result, EGRFW_TEST_FAIL);
+    egrfw_endstop_reset(&m);
+    run(&m, c.open_min, c.open_pct, c.hold_min_A, 1u, n);
+    assert_int_equal(m.open_result, EGRFW_TEST_PASS);
+    egrfw_endstop_reset(&m);
+    run(&m, c.open_max, 100.0f, 8.0f, 1u, n);
+    assert_int_equal(m.open_result, EGRFW_TEST_PASS);
+    egrfw_endstop_reset(&m);
+    run(&m, (uint16_t)(c.open_max + 1u), 100.0f, 8.0f, 1u, n);
+    assert_int_equal(m.open_result, EGRFW_TEST_FAIL);
+    egrfw_endstop_reset(&m);
+    run(&m, c.closed_max, 100.0f, 8.0f, 1u, n);  /* in the closed window: not the open stop */
+    assert_int_equal(m.open_result, EGRFW_TEST_NONE);
+    run(&m, (uint16_t)(c.closed_max + 1u), 100.0f, 8.0f, 1u, n);
+    assert_int_equal(m.open_result, EGRFW_TEST_FAIL);  /* beyond it: a valve short of its stop */
+}
+
+/* reset: the first reading after it has nothing to compare; no stop until a reading says so */
+static void test_endstop_reset_starts_the_still_count_over(void **state)
+{
+    egrfw_endstop_t m;
+    egrfw_endstop_cfg_t c = cfg_default();
+    (void)state;
+    c.closed_min = 0u;  /* a stop that reads 0 */
+    assert_int_equal(egrfw_endstop_init(&m, &c), EGRFW_OK);
+    run(&m, 0u, 0.0f, 0.0f, 0u, c.still_n + 1);
+    assert_int_equal(m.closed_result, EGRFW_TEST_PASS);
+    assert_true(m.at_closed);
+    egrfw_endstop_reset(&m);
+    assert_false(m.at_closed);
+    assert_false(m.at_open);
+    assert_int_equal(m.closed_result, EGRFW_TEST_NONE);
+    run(&m, 0u, 0.0f, 0.0f, 0u, c.still_n);
+    assert_int_equal(m.closed_result, EGRFW_TEST_NONE);
+    run(&m, 0u, 0.0f, 0.0f, 0u, 1);
+    assert_int_equal(m.closed_result, EGRFW_TEST_PASS);
+    /* the open stop too */
+    run(&m, 1010u, 100.0f, 8.0f, 1u, 4 * c.still_n + 1);
+    assert_true(m.at_open);
+    egrfw_endstop_reset(&m);
+    assert_false(m.at_open);
+}
+
+/* a faulty position sensor learns nothing, whatever still_n */
+static void test_endstop_disabled_learns_nothing(void **state)
+{
+    egrfw_endstop_t m;
+    egrfw_endstop_cfg_t c = cfg_default();
+    (void)state;
+    c.still_n = 1u;
+    assert_int_equal(egrfw_endstop_init(&m, &c), EGRFW_OK);
+    for (int k = 0; k < 100; k++) {
+        egrfw_endstop_step(&m, 12u, 0.0f, 0.0f, 0u, 0u);
+    }
+    assert_int_equal(m.closed_result, EGRFW_TEST_NONE);
+    assert_int_equal(m.learned.closed_valid, 0);
+    run(&m, 12u, 0.0f, 0.0f, 0u, 2);
+    assert_int_equal(m.closed_result, EGRFW_TEST_PASS);
+}
+
+/* a new ECU's learned memory is one that restore accepts, whatever the RAM held before */
+static void test_endstop_new_memory_is_restorable(void **state)
+{
+    egrfw_endstop_t m;
+    const egrfw_endstop_cfg_t c = cfg_default();
+    egrfw_endstop_nvm_t nvm;
+    (void)state;
+    memset(&m, 0xFF, sizeof m);  /* NaN in every float */
+    assert_int_equal(egrfw_endstop_init(&m, &c), EGRFW_OK);
+    egrfw_endstop_save(&m, &nvm);
+    assert_int_equal(egrfw_endstop_restore(&m, &nvm), EGRFW_OK);
+    nvm.open_valid = 2u;
+    assert_int_equal(egrfw_endstop_restore(&m, &nvm), EGRFW_BAD(egrfw_endstop_nvm_t, open_valid));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -167,6 +269,10 @@ int main(void)
         cmocka_unit_test(test_endstop_not_a_stop),
         cmocka_unit_test(test_endstop_open_stop),
         cmocka_unit_test(test_endstop_save_restore),
+        cmocka_unit_test(test_endstop_edges),
+        cmocka_unit_test(test_endstop_reset_starts_the_still_count_over),
+        cmocka_unit_test(test_endstop_disabled_learns_nothing),
+        cmocka_unit_test(test_endstop_new_memory_is_restorable),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
