@@ -46,6 +46,12 @@ static void test_defaults_are_rusefis(void **state)
     ASSERT_NEAR(c.bias_x_pct[0], 0.0f, 0.0f);
     ASSERT_NEAR(c.bias_x_pct[EGRFW_ETB_BIAS_N - 1], 100.0f, 1e-5f);
     ASSERT_NEAR(egrfw_etb_pid_bias(&c, 37.0f), 0.0f, 0.0f);
+    /* the clamp for the default valve: 20 A, 0.1 ohm, 0.1 mH, 20 kHz, half the dead-beat step */
+    ASSERT_NEAR(c.i_max_A, 20.0f, 0.0f);
+    ASSERT_NEAR(c.R_ohm, 0.1f, 0.0f);
+    ASSERT_NEAR(c.L_H, 1.0e-4f, 0.0f);
+    ASSERT_NEAR(c.clamp_ts_s, 50.0e-6f, 0.0f);
+    ASSERT_NEAR(c.clamp_gain, 0.5f, 0.0f);
     assert_int_equal(egrfw_etb_pid_init(&p, &c), EGRFW_OK);
     assert_ptr_equal(p.cfg, &c);  /* by reference */
 }
@@ -82,6 +88,7 @@ static void b_vmax_eq(egrfw_etb_pid_cfg_t *c) { c->vbat_max_V = c->vbat_min_V; }
 static void b_vmax_big(egrfw_etb_pid_cfg_t *c) { c->vbat_max_V = 100.1f; }
 static void b_bx3(egrfw_etb_pid_cfg_t *c) { c->bias_x_pct[3] = c->bias_x_pct[2]; }
 static void b_bx0(egrfw_etb_pid_cfg_t *c) { c->bias_x_pct[0] = -1001.0f; }
+static void b_bx1(egrfw_etb_pid_cfg_t *c) { c->bias_x_pct[1] = c->bias_x_pct[0]; }
 static void b_by5(egrfw_etb_pid_cfg_t *c) { c->bias_duty_pct[5] = 0.0f / 0.0f; }
 static void b_at(egrfw_etb_pid_cfg_t *c) { c->autotune = 2u; }
 static void b_tt(egrfw_etb_pid_cfg_t *c) { c->tune_target_pct = 100.01f; }
@@ -132,6 +139,7 @@ static void test_init_names_the_rejected_field(void **state)
         {b_vmax_big, BAD(vbat_max_V)},
         {b_bx3, BAD_AT(bias_x_pct, 3)},
         {b_bx0, BAD_AT(bias_x_pct, 0)},
+        {b_bx1, BAD_AT(bias_x_pct, 1)},
         {b_by5, BAD_AT(bias_duty_pct, 5)},
         {b_at, BAD(autotune)},
         {b_tt, BAD(tune_target_pct)},
@@ -201,6 +209,12 @@ static void test_init_accepts_the_range_edges(void **state)
     c.L_H = 1000.0f;
     c.clamp_ts_s = c.ts_s;
     c.clamp_gain = 1.0f;
+    assert_int_equal(egrfw_etb_pid_init(&p, &c), EGRFW_OK);
+    /* the lower edges of the relay's target and rules */
+    c.tune_target_pct = 0.0f;
+    c.tune_kp_per_ku = 0.0f;
+    c.tune_kd_per_ku_s = 0.0f;
+    c.tune_ki_per_ku_hz = 10.0f;
     assert_int_equal(egrfw_etb_pid_init(&p, &c), EGRFW_OK);
 }
 
@@ -639,6 +653,172 @@ static void test_publish(void **state)
     assert_int_equal(t.etb_limiting, 0);
 }
 
+/* the PID output carries offset_pct */
+static void test_offset_adds_to_the_pid_output(void **state)
+{
+    egrfw_etb_pid_cfg_t c = cfg_p_only();
+    egrfw_etb_pid_t p;
+    (void)state;
+    c.offset_pct = 5.0f;
+    assert_int_equal(egrfw_etb_pid_init(&p, &c), EGRFW_OK);
+    ASSERT_NEAR(egrfw_etb_pid_step(&p, 50.0f, 50.0f, 12.0f), 0.05f, 1e-6f);
+    ASSERT_NEAR(egrfw_etb_pid_step(&p, 50.0f, 40.0f, 12.0f), 0.15f, 1e-6f);
+}
+
+/* at a breakpoint the table gives that breakpoint's duty exactly (numbers where the
+ * interpolation from the left would round away from it) */
+static void test_bias_is_exact_at_the_breakpoints(void **state)
+{
+    egrfw_etb_pid_cfg_t c = cfg_p_only();
+    const float x[EGRFW_ETB_BIAS_N] = {0.0f, 5.0f, 10.0f, 22.666666f, 36.3333321f, 60.0f, 80.0f, 100.0f};
+    const float y[EGRFW_ETB_BIAS_N] = {0.0f, 1.0f, 2.0f, -36.2857132f, 140.714279f, 5.0f, 6.0f, 7.0f};
+    uint8_t k;
+    (void)state;
+    for (k = 0u; k < EGRFW_ETB_BIAS_N; k++) {
+        c.bias_x_pct[k] = x[k];
+        c.bias_duty_pct[k] = y[k];
+    }
+    for (k = 0u; k < EGRFW_ETB_BIAS_N; k++) {
+        assert_true(egrfw_etb_pid_bias(&c, x[k]) == y[k]);
+    }
+}
+
+/* reset: the transient state as after init, from a dirty one (explicit values: init runs
+ * the same reset); the autotune result stays */
+static void dirty(egrfw_etb_pid_t *p)
+{
+    float i = 0.0f;
+    int k;
+    for (k = 0; k < 400; k++) {  /* a stalled motor driven at the limit: the clamp cuts */
+        if (k % 10 == 0) {
+            (void)egrfw_etb_pid_step(p, 100.0f, ((k / 40) % 2 == 0) ? 50.0f : 52.0f, 12.0f);  /* PID every 4th */
+        }
+        i = rl_step(i, egrfw_etb_pid_clamp(p, i, 12.0f) * 12.0f, 0.0f, 0.1f);
+    }
+    assert_int_equal(p->limiting, 1);
+    assert_true(p->duty != 0.0f && p->d_pct != 0.0f && p->ff_pct != 0.0f && p->v_prev_V != 0.0f);
+}
+
+static void test_reset_from_a_dirty_state(void **state)
+{
+    egrfw_etb_pid_cfg_t c;
+    egrfw_etb_pid_t p;
+    egrfw_telemetry_t t;
+    uint8_t k;
+    (void)state;
+    egrfw_etb_pid_cfg_default(&c);
+    c.kp_pct_per_pct = 100.0f;
+    c.kd_pct_s_per_pct = 0.01f;
+    for (k = 0u; k < EGRFW_ETB_BIAS_N; k++) {
+        c.bias_duty_pct[k] = 7.0f;
+    }
+    assert_int_equal(egrfw_etb_pid_init(&p, &c), EGRFW_OK);
+    dirty(&p);
+    p.tune.cycles = 3u;
+    egrfw_etb_pid_reset(&p);
+    ASSERT_NEAR(p.duty, 0.0f, 0.0f);
+    ASSERT_NEAR(p.out_pct, 0.0f, 0.0f);
+    ASSERT_NEAR(p.p_pct, 0.0f, 0.0f);
+    ASSERT_NEAR(p.d_pct, 0.0f, 0.0f);
+    ASSERT_NEAR(p.ff_pct, 0.0f, 0.0f);
+    ASSERT_NEAR(p.iterm_pct, 0.0f, 0.0f);
+    ASSERT_NEAR(p.v_prev_V, 0.0f, 0.0f);
+    assert_int_equal(p.tune.cycles, 3);
+    egrfw_etb_pid_publish(&p, &t);
+    ASSERT_NEAR(t.etb_bias_pct, 0.0f, 0.0f);
+    assert_int_equal(t.etb_limiting, 0);
+    /* until the PID runs, the clamp passes no duty */
+    ASSERT_NEAR(egrfw_etb_pid_clamp(&p, 0.0f, 12.0f), 0.0f, 0.0f);
+    /* a fault is forgotten too */
+    dirty(&p);
+    (void)egrfw_etb_pid_clamp(&p, 0.0f / 0.0f, 12.0f);
+    assert_int_not_equal(p.fault, 0);
+    egrfw_etb_pid_reset(&p);
+    assert_int_equal(p.fault, 0);
+}
+
+/* the window of the clamp, from rest (no voltage, no current before): v within
+ * +-(R i_max + g L / ts i_max); a duty exactly at its edge passes and is not cut. Numbers
+ * exact in float: R 0.5, L / ts = 2 ohm, g 0.5, i_max 4 A: +-6 V, a duty of 0.5 at 12 V */
+static void test_current_clamp_window_from_rest(void **state)
+{
+    egrfw_etb_pid_cfg_t c = cfg_p_only();
+    egrfw_etb_pid_t p;
+    (void)state;
+    c.R_ohm = 0.5f;
+    c.L_H = 1.0f / 1024.0f;
+    c.clamp_ts_s = 1.0f / 2048.0f;
+    c.clamp_gain = 0.5f;
+    c.i_max_A = 4.0f;
+    assert_int_equal(egrfw_etb_pid_init(&p, &c), EGRFW_OK);
+    ASSERT_NEAR(egrfw_etb_pid_step(&p, 75.0f, 25.0f, 12.0f), 0.5f, 0.0f);
+    ASSERT_NEAR(egrfw_etb_pid_clamp(&p, 0.0f, 12.0f), 0.5f, 0.0f);
+    assert_int_equal(p.limiting, 0);
+    assert_int_equal(egrfw_etb_pid_init(&p, &c), EGRFW_OK);
+    ASSERT_NEAR(egrfw_etb_pid_step(&p, 25.0f, 75.0f, 12.0f), -0.5f, 0.0f);
+    ASSERT_NEAR(egrfw_etb_pid_clamp(&p, 0.0f, 12.0f), -0.5f, 0.0f);
+    assert_int_equal(p.limiting, 0);
+    /* beyond the edge: cut to it */
+    assert_int_equal(egrfw_etb_pid_init(&p, &c), EGRFW_OK);
+    (void)egrfw_etb_pid_step(&p, 85.0f, 25.0f, 12.0f);
+    ASSERT_NEAR(egrfw_etb_pid_clamp(&p, 0.0f, 12.0f), 0.5f, 1e-7f);
+    assert_int_equal(p.limiting, 1);
+    assert_int_equal(egrfw_etb_pid_init(&p, &c), EGRFW_OK);
+    (void)egrfw_etb_pid_step(&p, 15.0f, 75.0f, 12.0f);
+    ASSERT_NEAR(egrfw_etb_pid_clamp(&p, 0.0f, 12.0f), -0.5f, 1e-7f);
+    assert_int_equal(p.limiting, 1);
+    /* a fault while cutting: not limiting any more, no duty, only its own fault bit */
+    ASSERT_NEAR(egrfw_etb_pid_clamp(&p, 0.0f / 0.0f, 12.0f), 0.0f, 0.0f);
+    assert_int_equal(p.limiting, 0);
+    ASSERT_NEAR(p.duty_out, 0.0f, 0.0f);
+    (void)egrfw_etb_pid_step(&p, 15.0f, 75.0f, 3.0f);  /* the PID's supply fault */
+    assert_int_equal(p.fault, EGRFW_ETB_FAULT_SUPPLY);
+    ASSERT_NEAR(egrfw_etb_pid_clamp(&p, 0.0f, 12.0f), 0.0f, 0.0f);
+    assert_int_equal(p.fault, EGRFW_ETB_FAULT_SUPPLY);
+}
+
+/* tune_clear forgets every proposed gain (what the host would copy) */
+static void test_tune_clear_forgets_the_gains(void **state)
+{
+    egrfw_etb_pid_cfg_t c;
+    egrfw_etb_pid_t p;
+    egrfw_telemetry_t t;
+    int k;
+    (void)state;
+    egrfw_etb_pid_cfg_default(&c);
+    c.autotune = 1u;
+    c.divider = 1u;
+    assert_int_equal(egrfw_etb_pid_init(&p, &c), EGRFW_OK);
+    for (k = 0; k < 400; k++) {
+        (void)egrfw_etb_pid_step(&p, 0.0f, (k % 40 < 20) ? 45.0f : 55.0f, 12.0f);
+    }
+    egrfw_etb_pid_publish(&p, &t);
+    assert_true(t.etb_tune_kp > 0.0f && t.etb_tune_ki > 0.0f && t.etb_tune_kd > 0.0f);
+    egrfw_etb_pid_tune_clear(&p);
+    egrfw_etb_pid_publish(&p, &t);
+    ASSERT_NEAR(t.etb_tune_kp, 0.0f, 0.0f);
+    ASSERT_NEAR(t.etb_tune_ki, 0.0f, 0.0f);
+    ASSERT_NEAR(t.etb_tune_kd, 0.0f, 0.0f);
+    assert_int_equal(t.etb_tune_cycles, 0);
+}
+
+/* the cycle count saturates (a relay left running for hours) */
+static void test_tune_cycles_saturate(void **state)
+{
+    egrfw_etb_pid_cfg_t c;
+    egrfw_etb_pid_t p;
+    int k;
+    (void)state;
+    egrfw_etb_pid_cfg_default(&c);
+    c.autotune = 1u;
+    c.divider = 1u;
+    assert_int_equal(egrfw_etb_pid_init(&p, &c), EGRFW_OK);
+    for (k = 0; k < 2 * 65540; k++) {
+        (void)egrfw_etb_pid_step(&p, 0.0f, (k & 1) ? 40.0f : 60.0f, 12.0f);
+    }
+    assert_int_equal(p.tune.cycles, 0xFFFF);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -661,6 +841,12 @@ int main(void)
         cmocka_unit_test(test_current_clamp_with_back_emf),
         cmocka_unit_test(test_current_clamp_faults),
         cmocka_unit_test(test_publish),
+        cmocka_unit_test(test_offset_adds_to_the_pid_output),
+        cmocka_unit_test(test_bias_is_exact_at_the_breakpoints),
+        cmocka_unit_test(test_reset_from_a_dirty_state),
+        cmocka_unit_test(test_current_clamp_window_from_rest),
+        cmocka_unit_test(test_tune_clear_forgets_the_gains),
+        cmocka_unit_test(test_tune_cycles_saturate),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
