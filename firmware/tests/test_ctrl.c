@@ -1,5 +1,6 @@
 #include "test_util.h"
 #include "egrfw/egrfw.h"
+#include <egrfw/dtc_table.h>
 
 
 
@@ -459,6 +460,7 @@ static void test_etb_pid_mode(void **state)
         }
         last = c.etb.duty;
         limited += t->etb_limiting;
+        assert_int_equal(t->etb_limiting, c.etb.limiting);  /* in every tick, not only the PID's */
         ASSERT_NEAR(out.duty, c.etb.duty_out, 0.0f);
     }
     assert_true(changes > 0);
@@ -569,6 +571,360 @@ static void test_clear_flags(void **state)
     assert_int_equal(c.flags & EGRFW_FLAG_SPEED_INVALID, 0u);
 }
 
+static void run_n(egrfw_ctrl_t *c, const egrfw_inputs_t *in, egrfw_outputs_t *out, int n)
+{
+    for (int k = 0; k < n; k++) {
+        egrfw_ctrl_step(c, in, out);
+    }
+}
+
+/* reset from a dirty state: the state just after init (explicit values: init runs the same reset) */
+static void test_reset_from_a_dirty_state(void **state)
+{
+    egrfw_ctrl_t c;
+    egrfw_inputs_t in = t_still_at(512u);
+    egrfw_outputs_t out;
+    const egrfw_telemetry_t *t;
+    (void)state;
+    init_default(&c);
+    t = egrfw_ctrl_telemetry(&c);
+    egrfw_ctrl_set_setpoint(&c, 70.0f);
+    egrfw_ctrl_set_current_ref(&c, 5.0f);
+    run_n(&c, &in, &out, 200);
+    assert_int_equal(out.enable, 1u);
+    assert_true(t->i_ref_pos_A != 0.0f && t->duty != 0.0f && t->current_ref_A != 0.0f);
+    egrfw_ctrl_set_setpoint(&c, t_nanf());
+    egrfw_ctrl_reset(&c);
+    ASSERT_NEAR(c.pos_pct, 0.0f, 0.0f);
+    ASSERT_NEAR(c.setpoint_pct, 0.0f, 0.0f);
+    ASSERT_NEAR(c.i_ref_ext_A, 0.0f, 0.0f);
+    ASSERT_NEAR(c.i_ref_pos_A, 0.0f, 0.0f);
+    ASSERT_NEAR(c.ff_A, 0.0f, 0.0f);
+    ASSERT_NEAR(c.duty, 0.0f, 0.0f);
+    assert_int_equal(c.flags, 0u);
+    assert_int_equal(c.enabled, 0u);
+    assert_int_equal(c.suspended, 0u);
+    assert_int_equal(c.sp_invalid, 0u);
+    assert_int_equal(c.stop, EGRFW_STOP_NONE);
+    ASSERT_NEAR(t->duty, 0.0f, 0.0f);
+    assert_int_equal(t->enable, 0u);
+    ASSERT_NEAR(t->current_ref_A, 0.0f, 0.0f);
+    ASSERT_NEAR(t->i_ref_pos_A, 0.0f, 0.0f);
+    ASSERT_NEAR(t->ff_A, 0.0f, 0.0f);
+    assert_int_equal(t->in_band, 0u);
+    ASSERT_NEAR(t->setpoint_fw_pct, 0.0f, 0.0f);
+    ASSERT_NEAR(t->pos_fw_pct, 0.0f, 0.0f);
+    assert_int_equal(t->dtc_confirmed, c.diag.confirmed);
+    ASSERT_NEAR(t->t_winding_C, cfg_quiet.diag.winding.t_amb_C, 0.0f);
+    ASSERT_NEAR(t->t_bridge_C, cfg_quiet.diag.bridge.t_amb_C, 0.0f);
+    /* and it runs as after init: the supervisor's temperatures published every tick */
+    egrfw_ctrl_set_current_ref(&c, 10.0f);
+    in.current_A = 10.0f;
+    run_n(&c, &in, &out, 2000);
+    ASSERT_NEAR(t->t_bridge_C, c.diag.bridge.t_C, 0.0f);
+    assert_true(t->t_bridge_C > cfg_quiet.diag.bridge.t_amb_C);
+}
+
+/* the tlm.i_ref_pos_A of n ticks */
+static void trace(egrfw_ctrl_t *c, const egrfw_inputs_t *in, float *out_i, int n)
+{
+    egrfw_outputs_t out;
+    for (int k = 0; k < n; k++) {
+        egrfw_ctrl_step(c, in, &out);
+        out_i[k] = egrfw_ctrl_telemetry(c)->i_ref_pos_A + out.duty;
+    }
+}
+
+/* a mode change restarts the controllers: away and back, a controller runs as a fresh one */
+static void test_mode_change_restarts_the_controllers(void **state)
+{
+    const uint8_t modes[3] = {EGRFW_MODE_PROPOSED, EGRFW_MODE_CONVENTIONAL, EGRFW_MODE_PRECISION};
+    egrfw_inputs_t in = t_still_at(412u);  /* stuck at 40 % */
+    float a[60], b[60];
+    (void)state;
+    for (int m = 0; m < 3; m++) {
+        egrfw_ctrl_t c, fresh;
+        egrfw_outputs_t out;
+        quiet(&cfg);
+        cfg.mode = modes[m];
+        cfg.cascade.ff_enable = 1u;
+        cfg.proposed.ff_open.n = 2u;
+        cfg.proposed.ff_open.x[1] = 100.0f;
+        cfg.proposed.ff_open.y[0] = 2.0f;
+        cfg.proposed.ff_open.y[1] = 6.0f;
+        assert_int_equal(egrfw_ctrl_init(&c, &cfg), EGRFW_OK);
+        assert_int_equal(egrfw_ctrl_init(&fresh, &cfg), EGRFW_OK);
+        egrfw_ctrl_set_setpoint(&c, 60.0f);
+        run_n(&c, &in, &out, 300);  /* integrators wound up, precision in its move */
+        assert_int_equal(egrfw_ctrl_set_mode(&c, EGRFW_MODE_CURRENT), EGRFW_OK);
+        ASSERT_NEAR(egrfw_ctrl_telemetry(&c)->i_ref_pos_A, 0.0f, 0.0f);
+        ASSERT_NEAR(egrfw_ctrl_telemetry(&c)->ff_A, 0.0f, 0.0f);
+        ASSERT_NEAR(c.duty, 0.0f, 0.0f);
+        egrfw_ctrl_forget(&c);  /* precision's learning apart */
+        assert_int_equal(egrfw_ctrl_set_mode(&c, modes[m]), EGRFW_OK);
+        egrfw_ctrl_set_setpoint(&fresh, 60.0f);
+        while (!egrfw_ctrl_reads_position(&c)) {
+            egrfw_ctrl_step(&c, &in, &out);
+        }
+        trace(&c, &in, a, 60);
+        trace(&fresh, &in, b, 60);
+        for (int k = 0; k < 60; k++) {
+            if (a[k] != b[k]) {
+                print_error("mode %d tick %d: %g != %g\n", (int)modes[m], k, (double)a[k], (double)b[k]);
+                fail();
+            }
+        }
+    }
+}
+
+/* on the limits themselves: no clamping */
+static void test_setpoint_and_current_ref_edges(void **state)
+{
+    egrfw_ctrl_t c;
+    const float imax = egrfw_ctrl_defaults.current_loop.i_max_A;
+    (void)state;
+    init_default(&c);
+    egrfw_ctrl_set_setpoint(&c, 100.0f);
+    egrfw_ctrl_set_setpoint(&c, 0.0f);
+    assert_int_equal(c.flags & EGRFW_FLAG_SETPOINT_CLAMPED, 0u);
+    egrfw_ctrl_set_current_ref(&c, imax);
+    ASSERT_NEAR(c.i_ref_ext_A, imax, 0.0f);
+    egrfw_ctrl_set_current_ref(&c, -imax);
+    ASSERT_NEAR(c.i_ref_ext_A, -imax, 0.0f);
+    assert_int_equal(c.flags & EGRFW_FLAG_CURRENT_REF_CLAMPED, 0u);
+    egrfw_ctrl_set_current_ref(&c, imax + 0.01f);
+    assert_true(c.flags & EGRFW_FLAG_CURRENT_REF_CLAMPED);
+}
+
+/* 0 V is a plausible supply reading (a dead battery): suspension, not an invalid input */
+static void test_zero_volts_is_plausible(void **state)
+{
+    egrfw_ctrl_t c;
+    egrfw_inputs_t in = t_still_at(512u);
+    egrfw_outputs_t out;
+    (void)state;
+    init_default(&c);
+    in.vbat_V = 0.0f;
+    run_n(&c, &in, &out, 2 * (int)c.cfg->pos_divider);  /* the supply is judged once a frame */
+    assert_int_equal(c.flags & EGRFW_FLAG_VBAT_INVALID, 0u);
+    assert_true(c.flags & EGRFW_FLAG_SUSPENDED);
+    in.vbat_V = -0.01f;
+    egrfw_ctrl_step(&c, &in, &out);
+    assert_true(c.flags & EGRFW_FLAG_VBAT_INVALID);
+}
+
+/* OFF mode: the bridge off, a safe state only if an input is bad */
+static void test_off_mode_safe_state_only_on_bad_input(void **state)
+{
+    egrfw_ctrl_t c;
+    egrfw_inputs_t in = t_still_at(512u);
+    egrfw_outputs_t out;
+    (void)state;
+    init_default(&c);
+    assert_int_equal(egrfw_ctrl_set_mode(&c, EGRFW_MODE_OFF), EGRFW_OK);
+    run_n(&c, &in, &out, 20);
+    assert_int_equal(out.enable, 0u);
+    assert_int_equal(c.flags & EGRFW_FLAG_SAFE_STATE, 0u);
+    in.current_A = t_nanf();
+    egrfw_ctrl_step(&c, &in, &out);
+    assert_true(c.flags & EGRFW_FLAG_SAFE_STATE);
+}
+
+/* a reading at the sensor's range limits is a position; one beyond is not taken */
+static void test_position_at_the_sensor_range_edges(void **state)
+{
+    egrfw_ctrl_t c;
+    egrfw_inputs_t in = t_still_at(512u);
+    egrfw_outputs_t out;
+    (void)state;
+    init_default(&c);
+    step_until_read(&c, &in, &out);
+    in.pos_adc = c.cfg->diag.pos.adc_min;
+    step_until_read(&c, &in, &out);
+    ASSERT_NEAR(c.pos_pct, ((float)c.cfg->diag.pos.adc_min - 12.0f) * c.pct_per_count, 1e-5f);
+    in.pos_adc = c.cfg->diag.pos.adc_max;
+    step_until_read(&c, &in, &out);
+    ASSERT_NEAR(c.pos_pct, ((float)c.cfg->diag.pos.adc_max - 12.0f) * c.pct_per_count, 1e-4f);
+    in.pos_adc = (uint16_t)(c.cfg->diag.pos.adc_max + 1u);
+    step_until_read(&c, &in, &out);
+    ASSERT_NEAR(c.pos_pct, ((float)c.cfg->diag.pos.adc_max - 12.0f) * c.pct_per_count, 1e-4f);
+}
+
+/* suspension: no duty whatever the caller's struct held; on resume the current loop starts afresh */
+static void test_suspension_and_resume(void **state)
+{
+    egrfw_ctrl_t c;
+    egrfw_inputs_t in = t_still_at(512u);
+    egrfw_outputs_t out;
+    float first[10];
+    int k, n = 0;
+    (void)state;
+    init_default(&c);
+    assert_int_equal(egrfw_ctrl_set_mode(&c, EGRFW_MODE_CURRENT), EGRFW_OK);
+    egrfw_ctrl_set_current_ref(&c, 5.0f);
+    for (k = 0; k < 10; k++) {
+        egrfw_ctrl_step(&c, &in, &out);
+        first[k] = egrfw_current_loop_integ(&c.cl);
+    }
+    run_n(&c, &in, &out, 100);
+    in.vbat_V = 3.0f;
+    run_n(&c, &in, &out, 2 * (int)c.cfg->pos_divider);  /* the supply is judged once a frame */
+    for (k = 0; k < 50; k++) {
+        out.duty = 0.7f;
+        out.enable = 1u;
+        egrfw_ctrl_step(&c, &in, &out);
+        assert_true(c.flags & EGRFW_FLAG_SUSPENDED);
+        ASSERT_NEAR(out.duty, 0.0f, 0.0f);
+        assert_int_equal(out.enable, 0u);
+    }
+    in.vbat_V = 12.0f;
+    while ((c.flags & EGRFW_FLAG_SUSPENDED) != 0u || n == 0) {
+        egrfw_ctrl_step(&c, &in, &out);
+        n++;
+        assert_true(n < 10000);
+    }
+    assert_true(out.enable);
+    ASSERT_NEAR(egrfw_current_loop_integ(&c.cl), first[0], 0.0f);
+    for (k = 1; k < 10; k++) {
+        egrfw_ctrl_step(&c, &in, &out);
+        ASSERT_NEAR(egrfw_current_loop_integ(&c.cl), first[k], 0.0f);
+    }
+}
+
+/* the telemetry of the DTC memory follows a clear and a new operation cycle at once */
+static void test_dtc_telemetry_follows_the_memory(void **state)
+{
+    egrfw_ctrl_t c;
+    egrfw_inputs_t in = t_still_at(0u);  /* the position signal low */
+    egrfw_outputs_t out;
+    const egrfw_telemetry_t *t;
+    const uint32_t low = (uint32_t)1u << EGRFW_DTC_POS_LOW;
+    (void)state;
+    init_default(&c);
+    t = egrfw_ctrl_telemetry(&c);
+    run_n(&c, &in, &out, 200);
+    assert_true(c.flags & EGRFW_FLAG_POS_SENSOR_FAULT);
+    egrfw_ctrl_new_cycle(&c, 1u);
+    assert_int_equal(c.flags & EGRFW_FLAG_POS_SENSOR_FAULT, 0u);
+    run_n(&c, &in, &out, 200);  /* the second failed cycle confirms it */
+    assert_true(c.diag.confirmed & low);
+    assert_true(t->dtc_confirmed & low);
+    egrfw_ctrl_clear_dtc(&c, EGRFW_DTC_POS_LOW);
+    assert_int_equal(t->dtc_confirmed & low, 0u);
+    run_n(&c, &in, &out, 200);
+    egrfw_ctrl_new_cycle(&c, 1u);
+    run_n(&c, &in, &out, 200);
+    assert_true(t->dtc_confirmed & low);
+    /* a memory restored from NVM shows at once */
+    {
+        egrfw_nvm_t nvm;
+        egrfw_ctrl_t d;
+        egrfw_ctrl_save(&c, &nvm);
+        init_default(&d);
+        assert_int_equal(egrfw_ctrl_restore(&d, &nvm), EGRFW_OK);
+        assert_true(egrfw_ctrl_telemetry(&d)->dtc_confirmed & low);
+        /* and a new cycle that ages it out shows at once too */
+        nvm.diag.dtc.entry[EGRFW_DTC_POS_LOW].status = (uint8_t)(EGRFW_DTC_CDTC | EGRFW_DTC_TFSLC);
+        nvm.diag.dtc.entry[EGRFW_DTC_POS_LOW].aging = (uint8_t)(cfg_quiet.diag.dtc.aging_cycles - 1u);
+        nvm.diag.dtc.entry[EGRFW_DTC_POS_LOW].pass_cycles = 0u;
+        assert_int_equal(egrfw_ctrl_restore(&d, &nvm), EGRFW_OK);
+        egrfw_ctrl_new_cycle(&d, 1u);
+        assert_int_equal(egrfw_ctrl_telemetry(&d)->dtc_confirmed & low, 0u);
+    }
+}
+
+/* an erratic position sensor (jumps faster than the valve) is a position-sensor fault */
+static void test_erratic_position_is_a_sensor_fault(void **state)
+{
+    egrfw_ctrl_t c;
+    egrfw_inputs_t in = t_still_at(500u);
+    egrfw_outputs_t out;
+    int k;
+    (void)state;
+    init_default(&c);
+    for (k = 0; k < 400 && (c.flags & EGRFW_FLAG_POS_SENSOR_FAULT) == 0u; k++) {
+        in.pos_adc = ((k / 10) % 2) ? 500u : 600u;
+        egrfw_ctrl_step(&c, &in, &out);
+    }
+    assert_true(c.diag.latched & ((uint32_t)1u << EGRFW_DTC_POS_ERRATIC));
+    assert_true(c.flags & EGRFW_FLAG_POS_SENSOR_FAULT);
+}
+
+/* the telemetry's feed-forward is the active controller's own */
+static void test_feedforward_telemetry_is_the_controllers(void **state)
+{
+    egrfw_ctrl_t c;
+    egrfw_inputs_t in = t_still_at(512u);
+    egrfw_outputs_t out;
+    (void)state;
+    quiet(&cfg);
+    cfg.mode = EGRFW_MODE_PRECISION;
+    cfg.precision.ff_open.n = 2u;
+    cfg.precision.ff_open.x[1] = 100.0f;
+    cfg.precision.ff_open.y[0] = 2.0f;
+    cfg.precision.ff_open.y[1] = 6.0f;
+    cfg.precision.ff_close = cfg.precision.ff_open;
+    assert_int_equal(egrfw_ctrl_init(&c, &cfg), EGRFW_OK);
+    egrfw_ctrl_set_setpoint(&c, 60.0f);
+    run_n(&c, &in, &out, 100);
+    assert_true(egrfw_precision_ff(&c.prec) != 0.0f);
+    ASSERT_NEAR(egrfw_ctrl_telemetry(&c)->ff_A, egrfw_precision_ff(&c.prec), 0.0f);
+    quiet(&cfg);
+    cfg.proposed.ff_mode = 1u;  /* the opening table */
+    cfg.proposed.ff_open.n = 2u;
+    cfg.proposed.ff_open.x[1] = 100.0f;
+    cfg.proposed.ff_open.y[0] = 2.0f;
+    cfg.proposed.ff_open.y[1] = 6.0f;
+    assert_int_equal(egrfw_ctrl_init(&c, &cfg), EGRFW_OK);
+    egrfw_ctrl_set_setpoint(&c, 60.0f);
+    run_n(&c, &in, &out, 100);
+    assert_true(egrfw_proposed_ff(&c.prop) != 0.0f);
+    ASSERT_NEAR(egrfw_ctrl_telemetry(&c)->ff_A, egrfw_proposed_ff(&c.prop), 0.0f);
+    /* the cascade without its feed-forward: none */
+    cfg.mode = EGRFW_MODE_CONVENTIONAL;
+    cfg.cascade.ff_enable = 0u;
+    assert_int_equal(egrfw_ctrl_init(&c, &cfg), EGRFW_OK);
+    egrfw_ctrl_set_setpoint(&c, 60.0f);
+    run_n(&c, &in, &out, 100);
+    ASSERT_NEAR(egrfw_ctrl_telemetry(&c)->ff_A, 0.0f, 0.0f);
+}
+
+/* a setpoint on a stop (within stop_band_pct of it, or beyond) with the valve there holds
+ * it: the learned stop when there is one; just beyond the band the controller runs */
+static void test_end_stop_bands(void **state)
+{
+    egrfw_ctrl_t c;
+    egrfw_inputs_t in = t_still_at(20u);
+    egrfw_outputs_t out;
+    egrfw_nvm_t nvm;
+    float sp;
+    (void)state;
+    init_default(&c);
+    egrfw_ctrl_save(&c, &nvm);
+    nvm.diag.stops.closed_adc = 20.0f;  /* learned 8 counts above the calibration's 12 */
+    nvm.diag.stops.closed_valid = 1u;
+    nvm.diag.stops.open_adc = 1000.0f;  /* 12 below the calibration's 1012 */
+    nvm.diag.stops.open_valid = 1u;
+    assert_int_equal(egrfw_ctrl_restore(&c, &nvm), EGRFW_OK);
+    sp = (20.0f - 12.0f) * c.pct_per_count + c.cfg->stop_band_pct;
+    egrfw_ctrl_set_setpoint(&c, sp);
+    step_until_read(&c, &in, &out);
+    assert_int_equal(c.stop, EGRFW_STOP_CLOSED);
+    egrfw_ctrl_set_setpoint(&c, sp + 0.05f);
+    step_until_read(&c, &in, &out);
+    assert_int_equal(c.stop, EGRFW_STOP_NONE);
+    in.pos_adc = 1000u;
+    sp = (1000.0f - 12.0f) * c.pct_per_count - c.cfg->stop_band_pct;
+    egrfw_ctrl_set_setpoint(&c, sp);
+    step_until_read(&c, &in, &out);
+    assert_int_equal(c.stop, EGRFW_STOP_OPEN);
+    ASSERT_NEAR(egrfw_ctrl_telemetry(&c)->i_ref_pos_A, c.cfg->open_hold_A, 0.0f);
+    ASSERT_NEAR(egrfw_ctrl_telemetry(&c)->ff_A, 0.0f, 0.0f);
+    egrfw_ctrl_set_setpoint(&c, sp - 0.05f);
+    step_until_read(&c, &in, &out);
+    assert_int_equal(c.stop, EGRFW_STOP_NONE);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -589,6 +945,17 @@ int main(void)
         cmocka_unit_test(test_learned_values_and_nvm),
         cmocka_unit_test(test_conventional_feedforward),
         cmocka_unit_test(test_clear_flags),
+        cmocka_unit_test(test_reset_from_a_dirty_state),
+        cmocka_unit_test(test_mode_change_restarts_the_controllers),
+        cmocka_unit_test(test_setpoint_and_current_ref_edges),
+        cmocka_unit_test(test_zero_volts_is_plausible),
+        cmocka_unit_test(test_off_mode_safe_state_only_on_bad_input),
+        cmocka_unit_test(test_position_at_the_sensor_range_edges),
+        cmocka_unit_test(test_suspension_and_resume),
+        cmocka_unit_test(test_dtc_telemetry_follows_the_memory),
+        cmocka_unit_test(test_erratic_position_is_a_sensor_fault),
+        cmocka_unit_test(test_feedforward_telemetry_is_the_controllers),
+        cmocka_unit_test(test_end_stop_bands),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
