@@ -593,6 +593,9 @@ static void test_reset_from_a_dirty_state(void **state)
     run_n(&c, &in, &out, 200);
     assert_int_equal(out.enable, 1u);
     assert_true(t->i_ref_pos_A != 0.0f && t->duty != 0.0f && t->current_ref_A != 0.0f);
+    egrfw_ctrl_set_setpoint(&c, 50.0f);  /* at the position: in the band */
+    run_n(&c, &in, &out, 2000);
+    assert_int_equal(t->in_band, 1u);
     egrfw_ctrl_set_setpoint(&c, t_nanf());
     egrfw_ctrl_reset(&c);
     ASSERT_NEAR(c.pos_pct, 0.0f, 0.0f);
@@ -625,14 +628,19 @@ static void test_reset_from_a_dirty_state(void **state)
     assert_true(t->t_bridge_C > cfg_quiet.diag.bridge.t_amb_C);
 }
 
-/* the tlm.i_ref_pos_A of n ticks */
-static void trace(egrfw_ctrl_t *c, const egrfw_inputs_t *in, float *out_i, int n)
+/* n ticks of the position controller's reference (and with_duty: plus the duty) */
+static void trace_of(egrfw_ctrl_t *c, const egrfw_inputs_t *in, float *out_i, int n, int with_duty)
 {
     egrfw_outputs_t out;
     for (int k = 0; k < n; k++) {
         egrfw_ctrl_step(c, in, &out);
-        out_i[k] = egrfw_ctrl_telemetry(c)->i_ref_pos_A + out.duty;
+        out_i[k] = egrfw_ctrl_telemetry(c)->i_ref_pos_A + (with_duty ? out.duty : 0.0f);
     }
+}
+
+static void trace(egrfw_ctrl_t *c, const egrfw_inputs_t *in, float *out_i, int n)
+{
+    trace_of(c, in, out_i, n, 1);
 }
 
 /* a mode change restarts the controllers: away and back, a controller runs as a fresh one */
@@ -640,6 +648,7 @@ static void test_mode_change_restarts_the_controllers(void **state)
 {
     const uint8_t modes[3] = {EGRFW_MODE_PROPOSED, EGRFW_MODE_CONVENTIONAL, EGRFW_MODE_PRECISION};
     egrfw_inputs_t in = t_still_at(412u);  /* stuck at 40 % */
+    const float sp = 41.0f;  /* 1 % short: the integrators wind (a large error saturates them) */
     float a[60], b[60];
     (void)state;
     for (int m = 0; m < 3; m++) {
@@ -654,7 +663,7 @@ static void test_mode_change_restarts_the_controllers(void **state)
         cfg.proposed.ff_open.y[1] = 6.0f;
         assert_int_equal(egrfw_ctrl_init(&c, &cfg), EGRFW_OK);
         assert_int_equal(egrfw_ctrl_init(&fresh, &cfg), EGRFW_OK);
-        egrfw_ctrl_set_setpoint(&c, 60.0f);
+        egrfw_ctrl_set_setpoint(&c, sp);
         run_n(&c, &in, &out, 300);  /* integrators wound up, precision in its move */
         assert_int_equal(egrfw_ctrl_set_mode(&c, EGRFW_MODE_CURRENT), EGRFW_OK);
         ASSERT_NEAR(egrfw_ctrl_telemetry(&c)->i_ref_pos_A, 0.0f, 0.0f);
@@ -662,7 +671,7 @@ static void test_mode_change_restarts_the_controllers(void **state)
         ASSERT_NEAR(c.duty, 0.0f, 0.0f);
         egrfw_ctrl_forget(&c);  /* precision's learning apart */
         assert_int_equal(egrfw_ctrl_set_mode(&c, modes[m]), EGRFW_OK);
-        egrfw_ctrl_set_setpoint(&fresh, 60.0f);
+        egrfw_ctrl_set_setpoint(&fresh, sp);
         while (!egrfw_ctrl_reads_position(&c)) {
             egrfw_ctrl_step(&c, &in, &out);
         }
@@ -925,6 +934,125 @@ static void test_end_stop_bands(void **state)
     assert_int_equal(c.stop, EGRFW_STOP_NONE);
 }
 
+/* leaving an end stop, the controllers start afresh too (and hold no feed-forward on it);
+ * the valve stays at the closed stop (a reading that jumped would be a sensor fault) */
+static void test_end_stop_restarts_the_controllers(void **state)
+{
+    const uint8_t modes[3] = {EGRFW_MODE_PROPOSED, EGRFW_MODE_CONVENTIONAL, EGRFW_MODE_PRECISION};
+    float a[60], b[60];
+    (void)state;
+    for (int m = 0; m < 3; m++) {
+        egrfw_ctrl_t c, fresh;
+        egrfw_outputs_t out;
+        egrfw_inputs_t in = t_still_at(12u);
+        quiet(&cfg);
+        cfg.mode = modes[m];
+        cfg.cascade.ff_enable = 1u;
+        cfg.proposed.ff_mode = 1u;
+        cfg.proposed.ff_open.n = 2u;
+        cfg.proposed.ff_open.x[1] = 100.0f;
+        cfg.proposed.ff_open.y[0] = 2.0f;
+        cfg.proposed.ff_open.y[1] = 6.0f;
+        assert_int_equal(egrfw_ctrl_init(&c, &cfg), EGRFW_OK);
+        assert_int_equal(egrfw_ctrl_init(&fresh, &cfg), EGRFW_OK);
+        egrfw_ctrl_set_setpoint(&c, 1.0f);  /* 1 % above the stuck valve: the integrators wind */
+        run_n(&c, &in, &out, 300);
+        egrfw_ctrl_set_setpoint(&c, 0.0f);  /* on the closed stop, the valve there */
+        step_until_read(&c, &in, &out);
+        assert_int_equal(c.stop, EGRFW_STOP_CLOSED);
+        ASSERT_NEAR(egrfw_ctrl_telemetry(&c)->ff_A, 0.0f, 0.0f);
+        ASSERT_NEAR(egrfw_ctrl_telemetry(&c)->i_ref_pos_A, 0.0f, 0.0f);
+        egrfw_ctrl_forget(&c);
+        egrfw_ctrl_set_setpoint(&c, 1.0f);
+        while (!egrfw_ctrl_reads_position(&c)) {
+            egrfw_ctrl_step(&c, &in, &out);
+        }
+        egrfw_ctrl_set_setpoint(&fresh, 1.0f);
+        trace_of(&c, &in, a, 60, 0);  /* the current loop runs on through a stop */
+        trace_of(&fresh, &in, b, 60, 0);
+        for (int k = 0; k < 60; k++) {
+            if (a[k] != b[k]) {
+                print_error("mode %d tick %d: %g != %g\n", (int)modes[m], k, (double)a[k], (double)b[k]);
+                fail();
+            }
+        }
+    }
+}
+
+/* a reset in the middle of a frame publishes the DTC memory as it is */
+static void test_reset_publishes_the_dtc_memory(void **state)
+{
+    egrfw_ctrl_t c;
+    egrfw_inputs_t in = t_still_at(0u);
+    egrfw_outputs_t out;
+    const uint32_t low = (uint32_t)1u << EGRFW_DTC_POS_LOW;
+    int k;
+    (void)state;
+    init_default(&c);
+    run_n(&c, &in, &out, 200);
+    egrfw_ctrl_new_cycle(&c, 1u);
+    for (k = 0; k < 400 && (c.diag.confirmed & low) == 0u; k++) {
+        egrfw_ctrl_step(&c, &in, &out);
+    }
+    assert_true(c.diag.confirmed & low);
+    egrfw_ctrl_reset(&c);
+    assert_int_equal(egrfw_ctrl_telemetry(&c)->dtc_confirmed, c.diag.confirmed);
+}
+
+/* the frame: the position task every pos_divider ticks; pos_divider 1 (every tick) needs
+ * diag_phase 0, any other pos_divider a phase from 1 */
+static void test_frame_edges(void **state)
+{
+    egrfw_ctrl_t c;
+    (void)state;
+    egrfw_ctrl_cfg_default(&cfg);
+    cfg.pos_divider = 1u;
+    cfg.diag_phase = 0u;
+    cfg.cascade.ts_s = cfg.current_loop.ts_s;
+    cfg.proposed.ts_s = cfg.current_loop.ts_s;
+    cfg.precision.hw.ts_s = cfg.current_loop.ts_s;
+    cfg.etb.ts_s = (float)cfg.etb.divider * cfg.current_loop.ts_s;
+    assert_int_equal(egrfw_ctrl_init(&c, &cfg), EGRFW_OK);
+    egrfw_ctrl_cfg_default(&cfg);
+    cfg.pos_divider = 2u;
+    cfg.diag_phase = 0u;
+    cfg.cascade.ts_s = 2.0f * cfg.current_loop.ts_s;
+    cfg.proposed.ts_s = 2.0f * cfg.current_loop.ts_s;
+    cfg.precision.hw.ts_s = 2.0f * cfg.current_loop.ts_s;
+    cfg.etb.ts_s = 2.0f * (float)cfg.etb.divider * cfg.current_loop.ts_s;
+    assert_int_equal(egrfw_ctrl_init(&c, &cfg), CT(diag_phase));
+    cfg.diag_phase = 1u;
+    assert_int_equal(egrfw_ctrl_init(&c, &cfg), EGRFW_OK);
+}
+
+/* the supervisor's position part runs once a frame, whatever its phase (split over two
+ * ticks or whole in one): a signal-low fault takes the same number of frames */
+static void test_position_part_once_a_frame_at_any_phase(void **state)
+{
+    const uint8_t phases[5] = {1u, 5u, 7u, 8u, 9u};
+    int at[5];
+    (void)state;
+    for (int j = 0; j < 5; j++) {
+        egrfw_ctrl_t c;
+        egrfw_inputs_t in = t_still_at(0u);
+        egrfw_outputs_t out;
+        int k;
+        quiet(&cfg);
+        cfg.diag_phase = phases[j];
+        assert_int_equal(egrfw_ctrl_init(&c, &cfg), EGRFW_OK);
+        for (k = 0; k < 1000 && (c.flags & EGRFW_FLAG_POS_SENSOR_FAULT) == 0u; k++) {
+            egrfw_ctrl_step(&c, &in, &out);
+        }
+        at[j] = k - (int)phases[j];  /* ticks from the frame's first position part */
+    }
+    for (int j = 0; j < 5; j++) {
+        assert_int_equal(at[j] / (int)cfg.pos_divider, at[0] / (int)cfg.pos_divider);
+        assert_int_equal(at[j], at[0]);
+    }
+    /* 3 samples (range_deb fail_at): the third frame's position part */
+    assert_int_equal(at[0] / (int)cfg.pos_divider, cfg.diag.pos.range_deb.fail_at - 1);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -956,6 +1084,10 @@ int main(void)
         cmocka_unit_test(test_erratic_position_is_a_sensor_fault),
         cmocka_unit_test(test_feedforward_telemetry_is_the_controllers),
         cmocka_unit_test(test_end_stop_bands),
+        cmocka_unit_test(test_end_stop_restarts_the_controllers),
+        cmocka_unit_test(test_reset_publishes_the_dtc_memory),
+        cmocka_unit_test(test_frame_edges),
+        cmocka_unit_test(test_position_part_once_a_frame_at_any_phase),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
