@@ -68,6 +68,40 @@ static void test_elecmon_init_names_the_field(void **state)
     assert_int_equal(egrfw_elecmon_init(&m, &c, 2.0e-3f), BAD(l_H));
 }
 
+/* on each edge of each range, just inside and just outside */
+static void test_elecmon_init_range_edges(void **state)
+{
+    egrfw_elecmon_cfg_t c;
+    egrfw_elecmon_t m;
+    (void)state;
+#define CHECK2(f1, v1, f2, v2, code)  \
+    do {                              \
+        c = cfg_default();            \
+        c.f1 = (v1);                  \
+        c.f2 = (v2);                  \
+        assert_int_equal(init_with(&c), (code)); \
+    } while (0)
+    CHECK2(r_ohm, 1.0e-4f, l_H, 1.0e-4f, EGRFW_OK);
+    CHECK2(r_ohm, 0.9e-4f, l_H, 1.0e-4f, BAD(r_ohm));
+    CHECK2(r_ohm, 100.0f, l_H, 1.0f, EGRFW_OK);
+    CHECK2(r_ohm, 101.0f, l_H, 1.0f, BAD(r_ohm));
+    CHECK2(l_H, 1.0e-7f, r_ohm, 1.0e-3f, EGRFW_OK);
+    CHECK2(l_H, 0.9e-7f, r_ohm, 1.0e-3f, BAD(l_H));
+    CHECK2(l_H, 1.0f, r_ohm, 0.1f, EGRFW_OK);
+    CHECK2(l_H, 1.01f, r_ohm, 0.1f, BAD(l_H));
+    CHECK2(filt, 1.0e-6f, off_n, 1u, EGRFW_OK);
+    CHECK2(filt, 0.9e-6f, off_n, 1u, BAD(filt));
+    CHECK2(filt, 1.0f, frozen_n, 2u, EGRFW_OK);
+    CHECK2(short_ratio, 1.2f, rl_tol, 0.8f, EGRFW_OK);
+#undef CHECK2
+    c = cfg_default();
+    c.l_H = 1.0f;
+    c.r_ohm = 1.0f;
+    assert_int_equal(egrfw_elecmon_init(&m, &c, 1.0e-7f), EGRFW_OK);
+    assert_int_equal(egrfw_elecmon_init(&m, &c, 0.9e-7f), BAD(l_H));
+    assert_int_equal(egrfw_elecmon_init(&m, &c, 1.0f), EGRFW_OK);  /* ts up to L / R */
+}
+
 /* a still armature: the true current, the sensor's reading and the observation */
 typedef struct {
     float r_ohm;        /* true resistance */
@@ -183,6 +217,57 @@ static void test_elecmon_open_load(void **state)
     assert_int_equal(egrfw_elecmon_open(&m), EGRFW_TEST_FAIL);
     assert_int_not_equal(m.sensor.result, EGRFW_TEST_FAIL);  /* it is the circuit, not the sensor */
     assert_int_not_equal(m.shrt.result, EGRFW_TEST_FAIL);
+}
+
+/* reset from a dirty state: every test starts over, as in a fresh instance */
+static void test_elecmon_reset_is_a_fresh_start(void **state)
+{
+    const egrfw_elecmon_cfg_t c = cfg_default();
+    egrfw_elecmon_t m, fresh;
+    plant_t p, q;
+    (void)state;
+    plant_init(&p, 1.0e6f);  /* open, then a short, an over-current, a frozen reading */
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS), EGRFW_OK);
+    (void)run(&m, &p, 1.0f, 1u, 400);
+    p.r_ohm = 0.01f;
+    (void)run(&m, &p, 6.0f, 1u, 400);
+    p.o.bridge_on = 0u;
+    (void)run(&m, &p, 0.0f, 1u, 400);
+    p.o.bridge_on = 1u;
+    (void)run(&m, &p, 3.0f, 0u, 50);
+    egrfw_elecmon_reset(&m);
+    assert_int_equal(egrfw_elecmon_open(&m), EGRFW_TEST_NONE);
+    assert_int_equal(m.shrt.result, EGRFW_TEST_NONE);
+    assert_int_equal(m.sensor.result, EGRFW_TEST_NONE);
+    assert_int_equal(m.oc.result, EGRFW_TEST_NONE);
+    ASSERT_NEAR(egrfw_elecmon_take_emf(&m), 0.0f, 0.0f);
+    ASSERT_NEAR(m.i_model_A, 0.0f, 0.0f);
+    ASSERT_NEAR(m.i_filt_A, 0.0f, 0.0f);
+    ASSERT_NEAR(m.r_filt_A, 0.0f, 0.0f);
+    ASSERT_NEAR(m.i_prev_A, 0.0f, 0.0f);
+    ASSERT_NEAR(m.v_prev_V, 0.0f, 0.0f);
+    ASSERT_NEAR(m.frozen_V, 0.0f, 0.0f);
+    ASSERT_NEAR(m.emf_V, 0.0f, 0.0f);
+    ASSERT_NEAR(m.emf_lo_V, 0.0f, 0.0f);
+    assert_int_equal(m.frozen, 0u);
+    assert_int_equal(m.off, 0u);
+    assert_int_equal(m.started, 0u);
+    /* then the same as a fresh one, tick by tick */
+    assert_int_equal(egrfw_elecmon_init(&fresh, &c, TS), EGRFW_OK);
+    plant_init(&p, 0.1f);
+    plant_init(&q, 0.1f);
+    for (int k = 0; k < 600; k++) {
+        const float v = (k < 300) ? 2.0f : -1.0f;
+        plant_step(&p, v);
+        plant_step(&q, v);
+        egrfw_elecmon_step(&m, &p.o, (uint8_t)(k % 7 != 0));
+        egrfw_elecmon_step(&fresh, &q.o, (uint8_t)(k % 7 != 0));
+        assert_true(m.i_model_A == fresh.i_model_A && m.r_filt_A == fresh.r_filt_A);
+        assert_true(m.emf_V == fresh.emf_V);
+        assert_int_equal(m.shrt.count, fresh.shrt.count);
+        assert_int_equal(m.oc.count, fresh.oc.count);
+        assert_int_equal(m.open.count, fresh.open.count);
+    }
 }
 
 static void test_elecmon_open_load_while_moving(void **state)
@@ -407,6 +492,8 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_elecmon_init_names_the_field),
+        cmocka_unit_test(test_elecmon_init_range_edges),
+        cmocka_unit_test(test_elecmon_reset_is_a_fresh_start),
         cmocka_unit_test(test_elecmon_healthy_valve_within_tolerance),
         cmocka_unit_test(test_elecmon_open_load),
         cmocka_unit_test(test_elecmon_open_load_while_moving),
