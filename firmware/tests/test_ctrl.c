@@ -737,6 +737,18 @@ static void test_off_mode_safe_state_only_on_bad_input(void **state)
     in.current_A = t_nanf();
     egrfw_ctrl_step(&c, &in, &out);
     assert_true(c.flags & EGRFW_FLAG_SAFE_STATE);
+    /* a bad sample while running: the bridge off for that tick, the last duty 0 */
+    assert_int_equal(egrfw_ctrl_set_mode(&c, EGRFW_MODE_CURRENT), EGRFW_OK);
+    egrfw_ctrl_set_current_ref(&c, 5.0f);
+    in.current_A = 0.0f;
+    run_n(&c, &in, &out, 20);
+    assert_true(c.duty != 0.0f);
+    in.current_A = t_nanf();
+    out.duty = 0.7f;
+    egrfw_ctrl_step(&c, &in, &out);
+    assert_int_equal(out.enable, 0u);
+    ASSERT_NEAR(out.duty, 0.0f, 0.0f);
+    ASSERT_NEAR(c.duty, 0.0f, 0.0f);
 }
 
 /* a reading at the sensor's range limits is a position; one beyond is not taken */
@@ -785,6 +797,7 @@ static void test_suspension_and_resume(void **state)
         assert_true(c.flags & EGRFW_FLAG_SUSPENDED);
         ASSERT_NEAR(out.duty, 0.0f, 0.0f);
         assert_int_equal(out.enable, 0u);
+        ASSERT_NEAR(c.duty, 0.0f, 0.0f);  /* the last duty: 0 while off */
     }
     in.vbat_V = 12.0f;
     while ((c.flags & EGRFW_FLAG_SUSPENDED) != 0u || n == 0) {
