@@ -20,6 +20,7 @@ set(EGRFW_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/src/prec_pulse.c
   ${CMAKE_CURRENT_SOURCE_DIR}/src/prec_gen.c
   ${CMAKE_CURRENT_SOURCE_DIR}/src/prec_hold.c
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/prec_adapt.c
   ${CMAKE_CURRENT_SOURCE_DIR}/src/precision.c
   ${CMAKE_CURRENT_SOURCE_DIR}/src/ctrl.c
   ${CMAKE_CURRENT_SOURCE_DIR}/src/ctrl_defaults.c
@@ -27,7 +28,7 @@ set(EGRFW_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/src/etb_pid.c
 )
 # The supervisor's blocks (monitors, DTC memory, thermal model, end stops).
-foreach(b debounce dtc thermal posmon elecmon supplymon devmon jammon stickmon endstop clean diag diag_defaults)
+foreach(b debounce dtc thermal posmon elecmon offmon supplymon devmon jammon stickmon endstop clean diag diag_defaults)
   list(APPEND EGRFW_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/${b}.c)
 endforeach()
 
@@ -50,6 +51,7 @@ set(EGRFW_PUBLIC_HEADERS
   ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/prec_pulse.h
   ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/prec_gen.h
   ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/prec_hold.h
+  ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/prec_adapt.h
   ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/precision.h
   ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/diag_types.h
   ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/debounce.h
@@ -58,6 +60,7 @@ set(EGRFW_PUBLIC_HEADERS
   ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/thermal.h
   ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/posmon.h
   ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/elecmon.h
+  ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/offmon.h
   ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/supplymon.h
   ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/devmon.h
   ${CMAKE_CURRENT_SOURCE_DIR}/include/egrfw/jammon.h

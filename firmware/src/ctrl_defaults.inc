@@ -6,7 +6,7 @@
     .adc_at_0pct = 12u,
     .adc_at_100pct = 1012u,
     .pos_divider = 10u,
-    .diag_phase = 5u,           /* the supervisor's position part half a frame after the position task */
+    .diag_phase = 5u,           /* the supervisor's first frame part half a frame after the position task (its parts: ticks 5 to 8 and 1) */
     .setpoint_min_pct = 0.0f,
     .setpoint_max_pct = 100.0f,
     .i_range_A = 100.0f,        /* the current sensor's range */
@@ -132,6 +132,19 @@
         .kin = {.n = 1u, .y = {1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f,
                                1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f,
                                1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f}},
+        .adapt = {
+            .rate = 0.2f,              /* per band: a few motion starts follow a change */
+            .level_rate = 0.15f,       /* per direction: ~7 motion starts (a few minutes of driving) */
+            .brk_lo_rel = 0.6f,
+            .brk_hi_rel = 1.12f,       /* the drift bound: the default valve stops opening at x1.24 */
+            .heal_rel = 1.05f,
+            .spring_max_A = 0.5f,      /* within the hold's friction band */
+            .jump_max_A = 8.0f,        /* the MOVE's step to the law's current (>= 10 A) is no breakaway */
+            .sample_min_rel = 0.3f,
+            .still_n = 20u,            /* 10 ms standing */
+            .lag_n = 3u,               /* the counts show a breakaway ~1.5 ms late */
+            .window_n = 4u,
+        },
     },
     .etb = {  /* rusEFI's defaults (egrfw_etb_pid_cfg_default), 500 Hz = every 4th position task */
         .ts_s = 2.0e-3f,

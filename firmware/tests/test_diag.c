@@ -9,6 +9,8 @@
 #define POS_TS 0.5e-3f
 #define SECOND 20000
 #define WARM (SECOND / 5)  /* past the power-up suppression */
+/* the supervisor's frame parts of tick k: all of them in the first tick of each 10-tick frame */
+#define FRAME_PARTS(k) ((uint8_t)(((k) % 10u == 0u) ? EGRFW_DIAG_PARTS : 0u))
 
 typedef struct {
     egrfw_diag_cfg_t cfg;
@@ -17,6 +19,7 @@ typedef struct {
     float r_ohm;      /* the true resistance */
     float i_true;     /* the true current of a still valve, A */
     float v;          /* the voltage the "controller" applies, V */
+    float offset;     /* the current sensor's offset, A */
     uint32_t tick;
     uint32_t rng;
 } rig_t;
@@ -58,9 +61,9 @@ static void rig_tick(rig_t *r)
     const float v = t_minf(r->v, r->d.out.i_lim_A * r->r_ohm);
     r->o.v_applied_V = r->o.bridge_on ? v : 0.0f;
     r->i_true = a * r->i_true + (1.0f - a) * r->o.v_applied_V / r->r_ohm;
-    r->o.i_meas_A = r->i_true + 0.05f * ((float)(r->rng >> 8) * (1.0f / 8388608.0f) - 1.0f);
+    r->o.i_meas_A = r->i_true + r->offset + 0.05f * ((float)(r->rng >> 8) * (1.0f / 8388608.0f) - 1.0f);
     r->o.i_ref_A = r->i_true;
-    r->o.pos_fresh = (uint8_t)(r->tick % 10u == 0u);
+    r->o.parts = FRAME_PARTS(r->tick);  /* every part in the frame's first tick */
     egrfw_diag_step(&r->d, &r->o);
     /* the controller obeys: bridge off in the safe state and while suspended */
     r->o.bridge_on = (uint8_t)(r->d.out.reaction < EGRFW_REACT_SUSPEND);
@@ -105,6 +108,7 @@ static void test_diag_init_names_the_field(void **state)
 #define BAD(field) EGRFW_BAD(egrfw_diag_cfg_t, field)
     CHECK(pos.still_n, 0u, BAD(pos.still_n));
     CHECK(elec.oc_A, 0.0f, BAD(elec.oc_A));
+    CHECK(off.creep_V, 0.0f, BAD(off.creep_V));
     CHECK(supply.resume_n, 0u, BAD(supply.resume_n));
     CHECK(winding.tau_s, 0.0f, BAD(winding.tau_s));
     CHECK(bridge.r_ohm, 0.0f, BAD(bridge.r_ohm));
@@ -270,6 +274,7 @@ static void test_diag_jam_retry_then_safe_state(void **state)
     assert_int_equal(r.d.out.reaction, EGRFW_REACT_OFF);
     assert_true(k < SECOND / 2);  /* within 500 ms */
     assert_true(retry > 0);
+    rig_tick(&r);  /* a part's result reaches the DTC memory in the next tick */
     assert_true((status(&r, EGRFW_DTC_JAM_CLOSED) & EGRFW_DTC_TF) != 0u);
     assert_true((status(&r, EGRFW_DTC_JAM_OPEN) & EGRFW_DTC_TF) == 0u);
     assert_int_equal(egrfw_dtc_code(EGRFW_DTC_JAM_CLOSED), 0x042E);
@@ -403,7 +408,7 @@ static void test_diag_edges(void **state)
     r.o.setpoint_pct = (float)INFINITY;
     r.o.pos_pct = (float)NAN;
     for (int k = 0; k < 40; k++) {
-        r.o.pos_fresh = (uint8_t)(k % 10 == 0);
+        r.o.parts = FRAME_PARTS(k);
         egrfw_diag_step(&r.d, &r.o);
     }
     ff = &r.d.dtc.mem.entry[EGRFW_DTC_INTERNAL].ff;
@@ -418,7 +423,7 @@ static void test_diag_edges(void **state)
     assert_true((status(&r, EGRFW_DTC_INTERNAL) & EGRFW_DTC_TF) != 0u);
     /* no position task for a while: the thermal model gets the mean of the ticks between */
     rig_init(&r);
-    r.o.pos_fresh = 0u;
+    r.o.parts = 0u;
     for (int k = 0; k < 1000; k++) {
         r.o.i_meas_A = 5.0f;
         r.o.v_applied_V = 0.5f;
@@ -426,7 +431,7 @@ static void test_diag_edges(void **state)
     }
     assert_int_equal(r.d.i2_n, 1000u);
     ASSERT_NEAR(r.d.i2_sum_A2, 25000.0f, 1.0f);
-    r.o.pos_fresh = 1u;
+    r.o.parts = EGRFW_DIAG_PARTS;
     egrfw_diag_step(&r.d, &r.o);
     assert_int_equal(r.d.i2_n, 0u);
     assert_true(r.d.winding.t_C > r.cfg.winding.t_amb_C);
@@ -482,7 +487,7 @@ static void test_diag_position_stuck_while_moving(void **state)
         r.o.v_applied_V = 6.5f;
         r.o.i_meas_A = 5.0f + 0.01f * (float)(k & 3);
         r.o.i_ref_A = 5.0f;
-        r.o.pos_fresh = (uint8_t)(k % 10 == 0);
+        r.o.parts = FRAME_PARTS(k);
         egrfw_diag_step(&r.d, &r.o);
     }
     assert_true(k < 200);  /* within 10 ms */
@@ -492,11 +497,105 @@ static void test_diag_position_stuck_while_moving(void **state)
     assert_int_equal(status(&r, EGRFW_DTC_MOTOR_OPEN) & EGRFW_DTC_TF, 0);
 }
 
+static void test_diag_current_offset_step_at_a_still_valve(void **state)
+{
+    rig_t r;
+    int k;
+    (void)state;
+    rig_init(&r);
+    r.v = 1.0f;  /* holding 10 A: +10 A on the sensor is within the R band there (R / 2) */
+    rig_run(&r, WARM);
+    assert_no_dtc(&r);
+    r.offset = 10.0f;
+    for (k = 0; k < SECOND && (status(&r, EGRFW_DTC_CUR_SENSOR) & EGRFW_DTC_TF) == 0u; k++) {
+        rig_tick(&r);
+    }
+    /* the offset monitor's change test (8 ms debounce on the position task), not the band */
+    assert_true(k > 150 && k < 220);
+    assert_int_equal(r.d.off.deb.result, EGRFW_TEST_FAIL);
+    assert_int_not_equal(r.d.elec.sensor.result, EGRFW_TEST_FAIL);
+    rig_run(&r, 2);
+    assert_int_equal(r.d.out.reaction, EGRFW_REACT_OFF);
+}
+
+/* the bridge off at a still valve: the zero point judges the sensor even when an EMF travel
+ * from before is left (it cannot grow with no EMF observed); not with the position sensor failed */
+static int bridge_off_ticks_to_sensor_fault(rig_t *r, float offset_A, int max)
+{
+    int k;
+    r->o.bridge_on = 0u;
+    r->o.v_applied_V = 0.0f;
+    for (k = 1; k <= max; k++) {
+        r->o.i_meas_A = offset_A + 0.01f * (float)(k & 3);
+        r->o.parts = FRAME_PARTS(k);
+        egrfw_diag_step(&r->d, &r->o);
+        if ((status(r, EGRFW_DTC_CUR_SENSOR) & EGRFW_DTC_TF) != 0u) {
+            return k;
+        }
+    }
+    return -1;
+}
+
+static void test_diag_zero_point_despite_a_travel_residue(void **state)
+{
+    rig_t r;
+    int n;
+    (void)state;
+    rig_init(&r);
+    rig_run(&r, WARM);
+    r.d.pos.travel_pct = 0.001f;  /* a hundredth of a count, left from pushing at a stop */
+    n = bridge_off_ticks_to_sensor_fault(&r, 3.0f, 1000);
+    assert_true(n > r.cfg.elec.off_n && n < r.cfg.elec.off_n + 150);  /* off_n, then the 5 ms debounce */
+    /* the same with the position sensor failed: its counts cannot tell a coasting valve */
+    rig_init(&r);
+    rig_run(&r, WARM);
+    r.d.pos.travel_pct = 0.001f;
+    r.d.pos.stuck.result = EGRFW_TEST_FAIL;
+    assert_int_equal(bridge_off_ticks_to_sensor_fault(&r, 3.0f, 1000), -1);
+    /* ... and with the bridge on a travel blocks the still tests as before */
+    rig_init(&r);
+    rig_run(&r, WARM);
+    r.d.pos.travel_pct = 0.001f;
+    r.v = 0.0f;
+    r.offset = 3.0f;
+    rig_run(&r, 1000);
+    assert_int_equal(status(&r, EGRFW_DTC_CUR_SENSOR) & EGRFW_DTC_TF, 0);
+}
+
+static int unreported(const rig_t *r)
+{
+    const uint32_t x = (r->d.fail_now ^ r->d.fail_rep) | (r->d.pass_now ^ r->d.pass_rep);
+    return __builtin_popcount(x);
+}
+
+/* a clear reports every standing result afresh, one DTC a tick, so a tick's cost stays bounded */
+static void test_diag_reports_one_dtc_a_tick(void **state)
+{
+    rig_t r;
+    int n;
+    (void)state;
+    rig_init(&r);
+    rig_run(&r, WARM);
+    assert_int_equal(unreported(&r), 0);
+    egrfw_diag_clear(&r.d, EGRFW_DTC_ALL);
+    n = unreported(&r);
+    assert_true(n > 10);
+    while (n > 0) {
+        r.o.parts = 0u;  /* no part: only the reporting changes the masks */
+        egrfw_diag_step(&r.d, &r.o);
+        assert_int_equal(unreported(&r), n - 1);
+        n--;
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_diag_reports_one_dtc_a_tick),
         cmocka_unit_test(test_diag_init_names_the_field),
         cmocka_unit_test(test_diag_healthy_hold_sets_nothing),
+        cmocka_unit_test(test_diag_current_offset_step_at_a_still_valve),
+        cmocka_unit_test(test_diag_zero_point_despite_a_travel_residue),
         cmocka_unit_test(test_diag_position_sensor_open_is_latched_safe_state),
         cmocka_unit_test(test_diag_crank_dip_suspends_and_resumes_without_dtc),
         cmocka_unit_test(test_diag_thermal_derating),

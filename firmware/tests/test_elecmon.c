@@ -15,12 +15,19 @@ static egrfw_elecmon_cfg_t cfg_default(void)
 }
 
 #define BAD(field) EGRFW_BAD(egrfw_elecmon_cfg_t, field)
+
+/* one tick of a monitor that steps every tick (n = 1: the sample and the step together) */
+static void tick1(egrfw_elecmon_t *m, const egrfw_diag_obs_t *o, uint8_t still)
+{
+    egrfw_elecmon_sample(m, o);
+    egrfw_elecmon_step(m, o, still);
+}
 #define BAD_DEB(sub, field) ((int32_t)(EGRFW_BAD(egrfw_debounce_cfg_t, field) + offsetof(egrfw_elecmon_cfg_t, sub)))
 
 static int32_t init_with(egrfw_elecmon_cfg_t *c)
 {
     egrfw_elecmon_t m;
-    return egrfw_elecmon_init(&m, c, TS);
+    return egrfw_elecmon_init(&m, c, TS, 1u);
 }
 
 static void test_elecmon_init_names_the_field(void **state)
@@ -64,8 +71,8 @@ static void test_elecmon_init_names_the_field(void **state)
     CHECK(emf_band_V, 0.0f, EGRFW_OK);
 #undef CHECK
     c = cfg_default();
-    assert_int_equal(egrfw_elecmon_init(&m, &c, 0.0f), BAD(l_H));
-    assert_int_equal(egrfw_elecmon_init(&m, &c, 2.0e-3f), BAD(l_H));
+    assert_int_equal(egrfw_elecmon_init(&m, &c, 0.0f, 1u), BAD(l_H));
+    assert_int_equal(egrfw_elecmon_init(&m, &c, 2.0e-3f, 1u), BAD(l_H));
 }
 
 /* on each edge of each range, just inside and just outside */
@@ -127,7 +134,7 @@ static void plant_init(plant_t *p, float r_ohm)
     p->o.pos_pct = 50.0f;
     p->o.spring_A = 0.0f;
     p->o.pos_adc = 512u;
-    p->o.pos_fresh = 0u;
+    p->o.parts = 0u;
     p->o.bridge_on = 1u;
     p->o.active = 1u;
     p->o.nonfinite = 0u;
@@ -153,7 +160,7 @@ static int run(egrfw_elecmon_t *m, plant_t *p, float v, uint8_t still, int n)
 {
     for (int k = 0; k < n; k++) {
         plant_step(p, v);
-        egrfw_elecmon_step(m, &p->o, still);
+        tick1(m, &p->o, still);
     }
     return n;
 }
@@ -175,7 +182,7 @@ static void test_elecmon_healthy_valve_within_tolerance(void **state)
         egrfw_elecmon_t m;
         plant_t p;
         plant_init(&p, r[j]);
-        assert_int_equal(egrfw_elecmon_init(&m, &c, TS), EGRFW_OK);
+        assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
         /* holding at 0 .. 20 A and steps between them: no failure at any time */
         const float v[5] = {0.0f, 0.5f, 2.0f * r[j] / 0.1f, 0.3f, 0.0f};
         for (int s = 0; s < 5; s++) {
@@ -211,7 +218,7 @@ static void test_elecmon_open_load(void **state)
     int n;
     (void)state;
     plant_init(&p, 1.0e6f);  /* an open circuit */
-    assert_int_equal(egrfw_elecmon_init(&m, &c, TS), EGRFW_OK);
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
     n = ticks_to(&m, &p, 1.0f, &m.open.result, 400);  /* 1 V would drive 10 A */
     assert_true(n > 0 && n <= 60);  /* the model reaches 3 A, then the 2 ms debounce */
     assert_int_equal(egrfw_elecmon_open(&m), EGRFW_TEST_FAIL);
@@ -277,11 +284,11 @@ static void test_elecmon_open_load_while_moving(void **state)
     plant_t p;
     (void)state;
     plant_init(&p, 1.0e6f);
-    assert_int_equal(egrfw_elecmon_init(&m, &c, TS), EGRFW_OK);
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
     p.o.i_ref_A = 20.0f;
     for (int k = 0; k < 199; k++) {
         plant_step(&p, 12.0f);  /* the current loop saturated */
-        egrfw_elecmon_step(&m, &p.o, 0u);
+        tick1(&m, &p.o, 0u);
     }
     assert_int_not_equal(m.open_sat.result, EGRFW_TEST_FAIL);
     run(&m, &p, 12.0f, 0u, 2);
@@ -311,7 +318,7 @@ static void test_elecmon_short(void **state)
     int n;
     (void)state;
     plant_init(&p, 0.01f);  /* the winding shorted: a tenth of its resistance */
-    assert_int_equal(egrfw_elecmon_init(&m, &c, TS), EGRFW_OK);
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
     /* 50 A flow where 5 A should; the shorted winding's own time constant is 10 ms, so the
      * current passes 30.5 A (3 x (the model's + a creeping valve's emf_band / R) + band)
      * after 9.4 ms, then 2 ms debounce */
@@ -329,7 +336,7 @@ static void test_elecmon_sensor_offset_still_and_off(void **state)
     int n;
     (void)state;
     plant_init(&p, 0.1f);
-    assert_int_equal(egrfw_elecmon_init(&m, &c, TS), EGRFW_OK);
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
     run(&m, &p, 0.3f, 1u, 400);
     p.offset = 2.0f;  /* 5 A read where 3 A flows: a resistance 40 % low would read the same */
     run(&m, &p, 0.3f, 1u, 400);
@@ -383,13 +390,13 @@ static void test_elecmon_frozen_reading(void **state)
     int k;
     (void)state;
     plant_init(&p, 0.1f);
-    assert_int_equal(egrfw_elecmon_init(&m, &c, TS), EGRFW_OK);
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
     run(&m, &p, 0.5f, 0u, 100);
     /* the sensor sticks at 0 A while the current loop winds the voltage up, valve moving */
     for (k = 1; k <= 40; k++) {
         p.o.v_applied_V = 0.5f + 0.05f * (float)k;
         p.o.i_meas_A = 0.0f;
-        egrfw_elecmon_step(&m, &p.o, 0u);
+        tick1(&m, &p.o, 0u);
         if (m.sensor.result == EGRFW_TEST_FAIL) {
             break;
         }
@@ -400,7 +407,7 @@ static void test_elecmon_frozen_reading(void **state)
     for (k = 0; k < 300; k++) {
         p.o.v_applied_V = 0.5f;
         p.o.i_meas_A = 5.0f;
-        egrfw_elecmon_step(&m, &p.o, 0u);
+        tick1(&m, &p.o, 0u);
     }
     assert_int_not_equal(m.sensor.result, EGRFW_TEST_FAIL);
     assert_true(m.frozen >= 299u);  /* the first reading has none to match */
@@ -413,17 +420,17 @@ static void test_elecmon_overcurrent(void **state)
     plant_t p;
     (void)state;
     plant_init(&p, 0.1f);
-    assert_int_equal(egrfw_elecmon_init(&m, &c, TS), EGRFW_OK);
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
     p.noise = 0.0f;
     for (int k = 0; k < 9; k++) {
         p.o.i_meas_A = 31.0f;
-        egrfw_elecmon_step(&m, &p.o, 0u);
+        tick1(&m, &p.o, 0u);
     }
     assert_int_not_equal(m.oc.result, EGRFW_TEST_FAIL);  /* a 0.45 ms transient */
-    egrfw_elecmon_step(&m, &p.o, 0u);
+    tick1(&m, &p.o, 0u);
     assert_int_equal(m.oc.result, EGRFW_TEST_FAIL);
     p.o.i_meas_A = -3.0e38f;  /* finite, wild */
-    egrfw_elecmon_step(&m, &p.o, 1u);
+    tick1(&m, &p.o, 1u);
     assert_true(isfinite(m.i_filt_A) && isfinite(m.r_filt_A) && isfinite(m.emf_V) && isfinite(m.i_model_A));
 }
 
@@ -436,20 +443,20 @@ static void test_elecmon_nonfinite_tick_is_skipped(void **state)
     (void)state;
     memset(&m, 0, sizeof(m));  /* padding too: compared byte by byte */
     plant_init(&p, 0.1f);
-    assert_int_equal(egrfw_elecmon_init(&m, &c, TS), EGRFW_OK);
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
     run(&m, &p, 0.5f, 1u, 50);
     before = m;
     p.o.i_meas_A = (float)NAN;
-    egrfw_elecmon_step(&m, &p.o, 1u);
+    tick1(&m, &p.o, 1u);
     p.o.i_meas_A = 1.0f;
     p.o.v_applied_V = (float)INFINITY;
-    egrfw_elecmon_step(&m, &p.o, 1u);
+    tick1(&m, &p.o, 1u);
     p.o.v_applied_V = 1.0f;
     p.o.vbat_V = (float)NAN;
-    egrfw_elecmon_step(&m, &p.o, 1u);
+    tick1(&m, &p.o, 1u);
     p.o.vbat_V = 12.0f;
     p.o.i_ref_A = (float)NAN;
-    egrfw_elecmon_step(&m, &p.o, 1u);
+    tick1(&m, &p.o, 1u);
     assert_memory_equal(&m, &before, sizeof(m));
 }
 
@@ -461,13 +468,13 @@ static void test_elecmon_emf_observer(void **state)
     float s;
     (void)state;
     plant_init(&p, 0.1f);
-    assert_int_equal(egrfw_elecmon_init(&m, &c, TS), EGRFW_OK);
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
     /* a valve running at 8 V of back-EMF, 2 A: v = 8 + 0.2 */
     p.noise = 0.0f;
     for (int k = 0; k < 200; k++) {
         p.o.v_applied_V = 8.2f;
         p.o.i_meas_A = 2.0f;
-        egrfw_elecmon_step(&m, &p.o, 0u);
+        tick1(&m, &p.o, 0u);
     }
     ASSERT_NEAR(m.emf_V, 8.0f, 0.01f);
     ASSERT_NEAR(m.emf_lo_V, 8.0f - c.rl_tol * 0.2f - 0.5f, 0.01f);
@@ -478,14 +485,179 @@ static void test_elecmon_emf_observer(void **state)
     for (int k = 0; k < 200; k++) {
         p.o.v_applied_V = -8.2f;
         p.o.i_meas_A = -2.0f;
-        egrfw_elecmon_step(&m, &p.o, 0u);
+        tick1(&m, &p.o, 0u);
     }
     ASSERT_NEAR(m.emf_lo_V, 8.0f - c.rl_tol * 0.2f - 0.5f, 0.01f);
     /* bridge off: nothing observed */
     p.o.bridge_on = 0u;
-    egrfw_elecmon_step(&m, &p.o, 0u);
+    tick1(&m, &p.o, 0u);
     ASSERT_NEAR(m.emf_lo_V, 0.0f, 0.0f);
     ASSERT_NEAR(m.emf_V, 0.0f, 0.0f);
+}
+
+/* --- the step every n ticks, on the frame's means (the supervisor's 2 kHz step) --- */
+#define N 10u
+
+/* n ticks of the plant and their samples, then the step */
+static void frame(egrfw_elecmon_t *m, plant_t *p, float v, uint8_t still)
+{
+    for (unsigned k = 0u; k < N; k++) {
+        plant_step(p, v);
+        egrfw_elecmon_sample(m, &p->o);
+    }
+    egrfw_elecmon_step(m, &p->o, still);
+}
+
+static int frames_to(egrfw_elecmon_t *m, plant_t *p, float v, const uint8_t *result, int max)
+{
+    for (int k = 1; k <= max; k++) {
+        frame(m, p, v, 1u);
+        if (*result == EGRFW_TEST_FAIL) {
+            return k;
+        }
+    }
+    return -1;
+}
+
+static void test_elecmon_frame_init(void **state)
+{
+    egrfw_elecmon_cfg_t c = cfg_default();
+    egrfw_elecmon_t m;
+    (void)state;
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 0u), BAD(filt));  /* no step period */
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, (uint8_t)N), EGRFW_OK);
+    ASSERT_NEAR(m.step_s, 10.0f * TS, 1e-9f);
+    ASSERT_NEAR(m.filt, 1.0f - 0.3486784f, 1e-5f);  /* ten ticks of 0.1: 1 - 0.9^10 */
+    assert_int_equal(m.frozen_w, 250u);
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 20u), EGRFW_OK);
+    assert_int_equal(m.frozen_w, 255u);  /* at most what the debouncer's step takes */
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
+    ASSERT_NEAR(m.filt, c.filt, 0.0f);  /* n = 1: the tick's own */
+}
+
+/* the healthy valve and the faults, judged on the frame's means: the same verdicts, the
+ * debounce times in ticks as at n = 1 (to a frame) */
+static void test_elecmon_frame_verdicts(void **state)
+{
+    const egrfw_elecmon_cfg_t c = cfg_default();
+    egrfw_elecmon_t m;
+    plant_t p;
+    int n;
+    (void)state;
+    plant_init(&p, 0.1f);
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, (uint8_t)N), EGRFW_OK);
+    const float v[4] = {0.0f, 0.5f, 2.0f, 0.3f};
+    for (int s = 0; s < 4; s++) {
+        for (int k = 0; k < 40; k++) {
+            frame(&m, &p, v[s], 1u);
+            assert_healthy(&m);
+        }
+    }
+    assert_int_equal(m.shrt.result, EGRFW_TEST_PASS);
+    assert_int_equal(m.sensor.result, EGRFW_TEST_PASS);
+    assert_int_equal(m.open.result, EGRFW_TEST_PASS);
+    /* an open circuit: 2 ms of debounce once the model expects 3 A */
+    plant_init(&p, 1.0e6f);
+    egrfw_elecmon_reset(&m);
+    n = frames_to(&m, &p, 1.0f, &m.open.result, 40);
+    assert_true(n > 0 && n <= 6);
+    assert_int_not_equal(m.sensor.result, EGRFW_TEST_FAIL);
+    /* an offset where no current flows: the sensor's */
+    plant_init(&p, 0.1f);
+    p.offset = 4.0f;
+    egrfw_elecmon_reset(&m);
+    n = frames_to(&m, &p, 0.0f, &m.sensor.result, 40);
+    assert_true(n > 0 && n <= 12);
+    assert_int_not_equal(m.shrt.result, EGRFW_TEST_FAIL);
+    /* bridge off and still: after off_n ticks a reading is an offset */
+    plant_init(&p, 0.1f);
+    p.o.bridge_on = 0u;
+    p.offset = -1.0f;
+    egrfw_elecmon_reset(&m);
+    n = frames_to(&m, &p, 0.0f, &m.sensor.result, 40);
+    assert_true(n > (int)(c.off_n / N) && n <= 22);
+}
+
+/* a stuck reading under a moving voltage: a whole frame of it counts 25 per tick */
+static void test_elecmon_frame_frozen(void **state)
+{
+    const egrfw_elecmon_cfg_t c = cfg_default();
+    egrfw_elecmon_t m;
+    plant_t p;
+    (void)state;
+    plant_init(&p, 0.1f);
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, (uint8_t)N), EGRFW_OK);
+    frame(&m, &p, 0.5f, 0u);
+    for (unsigned k = 0u; k < N; k++) {
+        p.o.v_applied_V = 0.5f + 0.1f * (float)k;
+        p.o.i_meas_A = 0.0f;
+        egrfw_elecmon_sample(&m, &p.o);
+    }
+    assert_true(m.frozen_seen);
+    egrfw_elecmon_step(&m, &p.o, 0u);
+    assert_int_equal(m.sensor.result, EGRFW_TEST_FAIL);
+    assert_int_equal(m.frozen_seen, 0u);  /* the next frame starts over */
+}
+
+/* a frame the monitor cannot judge: switched within it, short, or with a non-finite tick */
+static void test_elecmon_frame_no_verdict(void **state)
+{
+    const egrfw_elecmon_cfg_t c = cfg_default();
+    egrfw_elecmon_t m;
+    plant_t p;
+    egrfw_debounce_t before;
+    (void)state;
+    plant_init(&p, 0.1f);
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, (uint8_t)N), EGRFW_OK);
+    for (int k = 0; k < 30; k++) {
+        frame(&m, &p, 0.5f, 1u);
+    }
+    /* the bridge switched off within the frame: no verdict, the model follows the measurement */
+    before = m.sensor;
+    m.off = 7u;
+    for (unsigned k = 0u; k < N; k++) {
+        p.o.bridge_on = (uint8_t)(k < N / 2u);
+        plant_step(&p, 0.5f);
+        egrfw_elecmon_sample(&m, &p.o);
+    }
+    assert_int_equal(m.on_n, N / 2u);
+    egrfw_elecmon_step(&m, &p.o, 1u);
+    assert_int_equal(m.sensor.count, before.count);
+    assert_int_equal(m.off, 0u);
+    ASSERT_NEAR(m.i_model_A, m.i_filt_A, 0.0f);
+    /* a partial frame (after a reset of the caller's schedule): judged nothing, the sums start over */
+    p.o.bridge_on = 1u;
+    before = m.sensor;
+    for (unsigned k = 0u; k < N - 1u; k++) {
+        plant_step(&p, 0.5f);
+        egrfw_elecmon_sample(&m, &p.o);
+    }
+    egrfw_elecmon_step(&m, &p.o, 1u);
+    assert_int_equal(m.sensor.count, before.count);
+    assert_int_equal(m.count, 0u);
+    ASSERT_NEAR(m.sum_i_A, 0.0f, 0.0f);
+    /* a non-finite tick in the frame */
+    for (unsigned k = 0u; k < N; k++) {
+        plant_step(&p, 0.5f);
+        if (k == 3u) {
+            p.o.vbat_V = (float)NAN;
+        }
+        egrfw_elecmon_sample(&m, &p.o);
+        p.o.vbat_V = 12.0f;
+    }
+    assert_int_equal(m.skip, 1u);
+    assert_int_equal(m.count, N - 1u);
+    egrfw_elecmon_step(&m, &p.o, 1u);
+    assert_int_equal(m.sensor.count, before.count);
+    assert_int_equal(m.skip, 0u);
+    /* wild finite readings: the means are limited, the filters stay finite */
+    for (unsigned k = 0u; k < N; k++) {
+        p.o.i_meas_A = (k & 1u) ? 3.0e38f : 2.0e38f;
+        p.o.v_applied_V = 3.0e38f;
+        egrfw_elecmon_sample(&m, &p.o);
+    }
+    egrfw_elecmon_step(&m, &p.o, 1u);
+    assert_true(isfinite(m.i_filt_A) && isfinite(m.r_filt_A) && isfinite(m.emf_V) && isfinite(m.i_model_A));
 }
 
 int main(void)
@@ -503,6 +675,10 @@ int main(void)
         cmocka_unit_test(test_elecmon_overcurrent),
         cmocka_unit_test(test_elecmon_nonfinite_tick_is_skipped),
         cmocka_unit_test(test_elecmon_emf_observer),
+        cmocka_unit_test(test_elecmon_frame_init),
+        cmocka_unit_test(test_elecmon_frame_verdicts),
+        cmocka_unit_test(test_elecmon_frame_frozen),
+        cmocka_unit_test(test_elecmon_frame_no_verdict),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
