@@ -104,9 +104,9 @@ static void test_elecmon_init_range_edges(void **state)
     c = cfg_default();
     c.l_H = 1.0f;
     c.r_ohm = 1.0f;
-    assert_int_equal(egrfw_elecmon_init(&m, &c, 1.0e-7f), EGRFW_OK);
-    assert_int_equal(egrfw_elecmon_init(&m, &c, 0.9e-7f), BAD(l_H));
-    assert_int_equal(egrfw_elecmon_init(&m, &c, 1.0f), EGRFW_OK);  /* ts up to L / R */
+    assert_int_equal(egrfw_elecmon_init(&m, &c, 1.0e-7f, 1u), EGRFW_OK);
+    assert_int_equal(egrfw_elecmon_init(&m, &c, 0.9e-7f, 1u), BAD(l_H));
+    assert_int_equal(egrfw_elecmon_init(&m, &c, 1.0f, 1u), EGRFW_OK);  /* ts up to L / R */
 }
 
 /* a still armature: the true current, the sensor's reading and the observation */
@@ -234,7 +234,7 @@ static void test_elecmon_reset_is_a_fresh_start(void **state)
     plant_t p, q;
     (void)state;
     plant_init(&p, 1.0e6f);  /* open, then a short, an over-current, a frozen reading */
-    assert_int_equal(egrfw_elecmon_init(&m, &c, TS), EGRFW_OK);
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
     (void)run(&m, &p, 1.0f, 1u, 400);
     p.r_ohm = 0.01f;
     (void)run(&m, &p, 6.0f, 1u, 400);
@@ -260,15 +260,15 @@ static void test_elecmon_reset_is_a_fresh_start(void **state)
     assert_int_equal(m.off, 0u);
     assert_int_equal(m.started, 0u);
     /* then the same as a fresh one, tick by tick */
-    assert_int_equal(egrfw_elecmon_init(&fresh, &c, TS), EGRFW_OK);
+    assert_int_equal(egrfw_elecmon_init(&fresh, &c, TS, 1u), EGRFW_OK);
     plant_init(&p, 0.1f);
     plant_init(&q, 0.1f);
     for (int k = 0; k < 600; k++) {
         const float v = (k < 300) ? 2.0f : -1.0f;
         plant_step(&p, v);
         plant_step(&q, v);
-        egrfw_elecmon_step(&m, &p.o, (uint8_t)(k % 7 != 0));
-        egrfw_elecmon_step(&fresh, &q.o, (uint8_t)(k % 7 != 0));
+        tick1(&m, &p.o, (uint8_t)(k % 7 != 0));
+        tick1(&fresh, &q.o, (uint8_t)(k % 7 != 0));
         assert_true(m.i_model_A == fresh.i_model_A && m.r_filt_A == fresh.r_filt_A);
         assert_true(m.emf_V == fresh.emf_V);
         assert_int_equal(m.shrt.count, fresh.shrt.count);
