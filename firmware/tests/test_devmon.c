@@ -28,6 +28,12 @@ static void test_devmon_init_names_the_field(void **state)
     c.move_n_per_pct = 1001.0f;
     assert_int_equal(egrfw_devmon_init(&m, &c), EGRFW_BAD(egrfw_devmon_cfg_t, move_n_per_pct));
     c = cfg_default();
+    c.step_pct = 0.0f;  /* the edges are accepted: every change is a move */
+    c.move_n_per_pct = 0.0f;
+    assert_int_equal(egrfw_devmon_init(&m, &c), EGRFW_OK);
+    c.move_n_per_pct = 1000.0f;
+    assert_int_equal(egrfw_devmon_init(&m, &c), EGRFW_OK);
+    c = cfg_default();
     c.deb.fail_at = 0;
     assert_int_equal(egrfw_devmon_init(&m, &c),
                      (int32_t)(EGRFW_BAD(egrfw_debounce_cfg_t, fail_at) + offsetof(egrfw_devmon_cfg_t, deb)));
