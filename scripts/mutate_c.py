@@ -10,8 +10,14 @@ mutants the tests killed, with every survivor.
 A mutant counts as killed when a test binary fails (or runs past --timeout); one that does
 not compile is not counted. --since REV limits the mutants to lines changed since that git
 revision; --pytest also rebuilds the Python extension and runs that pytest selection against
-the mutants the cmocka tests left alive (slow). Exit status 0 if the kill rate is at least
---min (90 %). Not part of scripts/test.sh: a full run takes an hour on two cores.
+the mutants the cmocka tests left alive (slow). --tests runs only the named test binaries
+(a quick look while writing a test; a survivor there may still die in another one).
+
+Proven equivalent mutants are listed in scripts/mutate_c_equivalents.txt (--equivalents), one
+a line: `file.c | code before | code after | why it cannot change behaviour`, the code as the
+SURVIVED line prints it; `file.c@2` when the same line of code is in the file more than once
+(the second one; an entry without it for such a line is refused). They are not run, and the kill rate is killed / (mutants - equivalents). Exit status 0 if the kill rate is
+at least --min (90 %). Not part of scripts/test.sh: a full run takes an hour on two cores.
 """
 
 from __future__ import annotations
@@ -41,9 +47,11 @@ class Mutant:
     rule: str
     before: str
     after: str
+    nth: int = 1  # the line's text is the nth of its kind in the file (equivalents name it)
 
     def label(self) -> str:
-        return f"{self.file.name}:{self.line} [{self.rule}] {self.before.strip()}  ->  {self.after.strip()}"
+        where = f"{self.file.name}:{self.line}" + (f" ({self.file.name}@{self.nth})" if self.nth > 1 else "")
+        return f"{where} [{self.rule}] {self.before.strip()}  ->  {self.after.strip()}"
 
 
 # (name, pattern, replacement): each match in a line gives one mutant
@@ -77,7 +85,9 @@ def code_part(line: str) -> str:
 
 def mutants_of(file: Path, lines_only: set[int] | None) -> Iterator[Mutant]:
     in_comment = False
+    seen: dict[str, int] = {}
     for k, line in enumerate(file.read_text().splitlines(), 1):
+        nth = seen[line.strip()] = seen.get(line.strip(), 0) + 1
         stripped = line.strip()
         starts = in_comment
         if "/*" in line and "*/" not in line.split("/*", 1)[1]:
@@ -92,20 +102,20 @@ def mutants_of(file: Path, lines_only: set[int] | None) -> Iterator[Mutant]:
         rest = line[len(code) :]
         for name, pat, rep in SWAPS:
             for m in re.finditer(pat, code):
-                yield Mutant(file, k, name, line, code[: m.start()] + rep + code[m.end() :] + rest)
+                yield Mutant(file, k, name, line, code[: m.start()] + rep + code[m.end() :] + rest, nth)
         for m in FLOAT.finditer(code):
             v = float(m.group(1))
             new = "1.0" if v == 0.0 else repr(v * 1.5)
-            yield Mutant(file, k, "const", line, code[: m.start()] + new + "f" + code[m.end() :] + rest)
+            yield Mutant(file, k, "const", line, code[: m.start()] + new + "f" + code[m.end() :] + rest, nth)
         for m in UINT.finditer(code):
             v = int(m.group(1))
-            yield Mutant(file, k, "const", line, code[: m.start()] + f"{v + 1}u" + code[m.end() :] + rest)
+            yield Mutant(file, k, "const", line, code[: m.start()] + f"{v + 1}u" + code[m.end() :] + rest, nth)
         if STATEMENT.match(code) and not re.match(r"^\s*(return|const|static|float|int|uint|egrfw_\w+_t)\b", code):
-            yield Mutant(file, k, "delete", line, re.sub(r"\S.*", ";", line, count=1))
+            yield Mutant(file, k, "delete", line, re.sub(r"\S.*", ";", line, count=1), nth)
         m = IF.search(code.rstrip())
         if m:
             neg = f"{m.group(1)} (!({m.group(2)})){m.group(3) or ''}"
-            yield Mutant(file, k, "negate", line, code[: m.start()] + neg + rest)
+            yield Mutant(file, k, "negate", line, code[: m.start()] + neg + rest, nth)
 
 
 def changed_lines(file: Path, rev: str) -> set[int]:
@@ -137,25 +147,33 @@ class Build:
         cmd = ["cc", *CFLAGS, "-x", "c", "-c", "-", "-o", str(obj)]
         return subprocess.run(cmd, input=text.encode(), capture_output=True, cwd=src.parent).returncode == 0
 
+    def archive(self) -> None:
+        """The archive of the firmware objects, once per mutant."""
+        lib = self.out / "libegrfw.a"
+        lib.unlink(missing_ok=True)
+        subprocess.run(["ar", "rcs", str(lib), *map(str, self.fw.values())], check=True, capture_output=True)
+
     def link(self, test: Path) -> Path:
-        """Links against an archive of the firmware objects, as CMake does: a test that compiles
+        """Links against the archive of the firmware objects, as CMake does: a test that compiles
         a source into itself (test_ctrl_no_etb.c) takes its own definitions, not the archive's."""
         exe = self.out / test.stem
         lib = self.out / "libegrfw.a"
-        subprocess.run(["ar", "rcs", str(lib), *map(str, self.fw.values())], check=True, capture_output=True)
         cmd = ["cc", str(self.tests[test]), str(lib), "-lcmocka", "-lm", "-o", str(exe)]
         subprocess.run(cmd, check=True, capture_output=True)
         return exe
 
-    def order(self, file: Path) -> list[Path]:
-        """The tests, the mutated file's own first (most mutants die there, the rest need not link)."""
-        own = TESTS / f"test_{file.stem.replace('ctrl_defaults', 'ctrl_defaults')}.c"
-        return sorted(self.tests, key=lambda t: (t != own, t.name))
+    def order(self, file: Path, only: set[str] | None = None) -> list[Path]:
+        """The tests (or the named ones), the mutated file's own first (most mutants die there,
+        the rest need not link)."""
+        own = TESTS / f"test_{file.stem}.c"
+        tests = [t for t in self.tests if only is None or t.name in only or t.stem in only]
+        return sorted(tests, key=lambda t: (t != own, t.name))
 
-    def survives(self, file: Path, timeout: float) -> bool:
+    def survives(self, file: Path, timeout: float, only: set[str] | None = None) -> bool:
         """True if every test binary passes."""
         env = {**os.environ, "CMOCKA_MESSAGE_OUTPUT": "stdout"}
-        for test in self.order(file):
+        self.archive()
+        for test in self.order(file, only):
             exe = self.link(test)
             try:
                 r = subprocess.run([str(exe)], capture_output=True, timeout=timeout, env=env)
@@ -183,6 +201,38 @@ def pytest_survives(mutant: Mutant, selection: str) -> bool:
         mutant.file.write_text(original)
 
 
+def read_equivalents(path: Path) -> dict[tuple[str, str, str], str]:
+    """(file[@n], code before, code after) -> the reason the mutant is equivalent."""
+    out: dict[tuple[str, str, str], str] = {}
+    if not path.is_file():
+        return out
+    for k, line in enumerate(path.read_text().splitlines(), 1):
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        parts = [p.strip() for p in line.split(" | ")]
+        if len(parts) != 4 or not all(parts):
+            raise SystemExit(f"{path}:{k}: expected 'file.c | before | after | reason'")
+        out[(parts[0], parts[1], parts[2])] = parts[3]
+    return out
+
+
+def normal(key: tuple[str, str, str]) -> tuple[str, str, str]:
+    """file.c means file.c@1."""
+    return key if "@" in key[0] else (f"{key[0]}@1", key[1], key[2])
+
+
+def equivalent_key(m: Mutant) -> tuple[str, str, str]:
+    return (f"{m.file.name}@{m.nth}", m.before.strip(), m.after.strip())
+
+
+def check_unique(todo: list[Mutant], equivalents: dict[tuple[str, str, str], str]) -> None:
+    """An entry without @n must name a line of code that is in its file once."""
+    repeated = {(m.file.name, m.before.strip()) for m in todo if m.nth > 1}
+    for name, before, _ in equivalents:
+        if "@" not in name and (name, before) in repeated:
+            raise SystemExit(f"{name}: '{before}' is in the file more than once: say which ({name}@1, @2 ...)")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--files", nargs="*", default=None, help="firmware/src file names (default: all)")
@@ -192,6 +242,9 @@ def main() -> int:
     )
     ap.add_argument("--timeout", type=float, default=20.0, help="seconds per test binary (a hang kills the mutant)")
     ap.add_argument("--pytest", default=None, help="also run this pytest selection against the cmocka survivors")
+    ap.add_argument("--tests", nargs="*", default=None, help="only these test files or names (quick look)")
+    ap.add_argument("--equivalents", type=Path, default=ROOT / "scripts" / "mutate_c_equivalents.txt",
+                    help="the list of proven equivalent mutants")  # fmt: skip
     ap.add_argument("--min", type=float, default=90.0, help="the kill rate, %%, below which the exit status is 1")
     a = ap.parse_args()
     files = [SRC / f for f in a.files] if a.files else sorted(SRC.glob("*.c"))
@@ -200,9 +253,22 @@ def main() -> int:
     for f in files:
         only = changed_lines(f, a.since) if a.since else None
         todo += [m for m in mutants_of(f, only) if rules is None or m.rule in rules]
-    print(f"{len(todo)} mutants in {len(files)} files")
-    killed, survived, stillborn = 0, [], 0
+    equivalents = read_equivalents(a.equivalents)
+    check_unique(todo, equivalents)
+    reasons = {normal(k): v for k, v in equivalents.items()}
+    used = {equivalent_key(m) for m in todo if equivalent_key(m) in reasons}
     per_file: dict[str, list[int]] = {}
+    for m in todo:
+        per_file.setdefault(m.file.name, [0, 0, 0])[2] += equivalent_key(m) in reasons
+    todo = [m for m in todo if equivalent_key(m) not in reasons]
+    n_eq = sum(s[2] for s in per_file.values())
+    print(f"{len(todo) + n_eq} mutants in {len(files)} files, {n_eq} of them listed as equivalent (not run)")
+    names = {f.name for f in files}
+    for key in sorted(set(reasons) - used):
+        if key[0].split("@")[0] in names and a.since is None and rules is None:
+            print(f"  stale equivalent (no such mutant): {' | '.join(key)}")
+    only = set(a.tests) if a.tests else None
+    killed, survived, stillborn = 0, [], 0
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as d:
         b = Build(Path(d))
@@ -214,11 +280,11 @@ def main() -> int:
                 stillborn += 1
                 b.compile(m.file, obj)
                 continue
-            alive = b.survives(m.file, a.timeout)
+            alive = b.survives(m.file, a.timeout, only)
             b.compile(m.file, obj)  # back to the original
             if alive and a.pytest:
                 alive = pytest_survives(m, a.pytest)
-            stat = per_file.setdefault(m.file.name, [0, 0])
+            stat = per_file[m.file.name]
             stat[1] += 1
             if alive:
                 survived.append(m)
@@ -230,9 +296,11 @@ def main() -> int:
                       flush=True)  # fmt: skip
     total = killed + len(survived)
     rate = 100.0 * killed / total if total else 100.0
-    for name, (k, t) in sorted(per_file.items()):
-        print(f"  {name:<22} {k:4d}/{t:<4d} killed  {100.0 * k / t:5.1f} %")
-    print(f"kill rate {rate:.1f} % ({killed} of {total}; {stillborn} did not compile)")
+    for name, (k, t, e) in sorted(per_file.items()):
+        pct = 100.0 * k / t if t else 100.0
+        print(f"  {name:<22} {k:4d}/{t:<4d} killed  {pct:5.1f} %   ({e} equivalent not counted)")
+    print(f"kill rate {rate:.1f} % ({killed} of {total}; {n_eq} equivalent; {stillborn} did not compile)"
+          + (" -- only " + " ".join(sorted(only)) if only else ""))  # fmt: skip
     for m in survived:
         print("SURVIVED " + m.label())
     return 0 if rate >= a.min else 1
