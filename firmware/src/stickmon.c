@@ -21,6 +21,11 @@ int32_t egrfw_stickmon_init(egrfw_stickmon_t *m, const egrfw_stickmon_cfg_t *cfg
     if (r != EGRFW_OK) {
         return r;
     }
+    /* the still spell covers the samples a breakaway reads (lag_n back and two before), so
+     * none of them can be an unusable sample's placeholder */
+    if (cfg->still_n < (uint16_t)(cfg->lag_n + 3u)) {
+        return EGRFW_BAD(egrfw_stickmon_cfg_t, still_n);
+    }
     m->cfg = cfg;
     m->learned.brk_A[0] = cfg->brk_nom_A;
     m->learned.brk_A[1] = cfg->brk_nom_A;

@@ -205,6 +205,40 @@ static void test_offmon_large_change_is_motion(void **state)
     assert_int_equal(m.deb.count, 2);
 }
 
+/* the tolerance and the largest offset follow R_nom: a 1-ohm winding 47 % hot (140 degC)
+ * stepping 0 -> 8 A at a still valve moves c by 3.7 V, no offset; -2 A on its sensor, once
+ * the reference has followed the step, is one */
+static int run_r(egrfw_offmon_t *m, float r_nom, float r_err, float i_A, float offset_A, uint16_t *still_n, int n)
+{
+    int first = 0;
+    for (int k = 1; k <= n; k++) {
+        const float c = r_err * i_A - r_nom * offset_A;
+        if (egrfw_offmon_step(m, c, i_A + offset_A, *still_n, 1u) == EGRFW_TEST_FAIL && first == 0) {
+            first = k;
+        }
+        *still_n = (uint16_t)(*still_n + 1u);
+    }
+    return first;
+}
+
+static void test_offmon_scales_with_the_winding_resistance(void **state)
+{
+    const egrfw_offmon_cfg_t c = cfg_default();
+    egrfw_offmon_t m;
+    uint16_t n = 0u;
+    (void)state;
+    assert_int_equal(egrfw_offmon_init(&m, &c, 1.0f), EGRFW_OK);
+    (void)run_r(&m, 1.0f, 0.468f, 0.0f, 0.0f, &n, 20);
+    assert_int_equal(run_r(&m, 1.0f, 0.468f, 8.0f, 0.0f, &n, 3000), 0);  /* and the reference has followed */
+    assert_int_equal(m.deb.result, EGRFW_TEST_PASS);
+    assert_int_equal(run_r(&m, 1.0f, 0.468f, 8.0f, -2.0f, &n, 100), c.deb.fail_at);
+    /* the same -2 A on the 0.1-ohm winding moves c by 0.2 V: below the creep allowance */
+    assert_int_equal(egrfw_offmon_init(&m, &c, 0.1f), EGRFW_OK);
+    n = 0u;
+    (void)run_r(&m, 0.1f, 0.0f, 8.0f, 0.0f, &n, 3000);
+    assert_int_equal(run_r(&m, 0.1f, 0.0f, 8.0f, -2.0f, &n, 100), 0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -213,6 +247,7 @@ int main(void)
         cmocka_unit_test(test_offmon_healthy_changes_pass),
         cmocka_unit_test(test_offmon_restarts_when_the_counts_move_or_the_bridge_is_off),
         cmocka_unit_test(test_offmon_large_change_is_motion),
+        cmocka_unit_test(test_offmon_scales_with_the_winding_resistance),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -47,7 +47,8 @@ static void test_stickmon_init_names_the_field(void **state)
     CHECK(learn, 1.0e-6f, EGRFW_OK);
     CHECK(learn, 0.9e-6f, BAD(learn));
     CHECK(learn, 1.0f, EGRFW_OK);
-    CHECK(still_n, 1u, EGRFW_OK);
+    CHECK(still_n, (uint16_t)(c.lag_n + 2u), BAD(still_n));  /* the spell must cover the samples a breakaway reads */
+    CHECK(still_n, (uint16_t)(c.lag_n + 3u), EGRFW_OK);
     CHECK(heal_ratio, 0.0f, EGRFW_OK);
     CHECK(heal_ratio, 0.5f, EGRFW_OK);
     CHECK(warn_ratio, 10.0f, EGRFW_OK);
@@ -113,21 +114,24 @@ static void test_stickmon_restore_reads_only_the_memory(void **state)
     ASSERT_NEAR(learned(&m, 1), 12.0f, 0.0f);
 }
 
-/* a sample without a usable current is no breakaway evidence, even where a short spell
- * reaches back to it */
+/* a sample without a usable current is no breakaway evidence: the shortest spell allowed
+ * starts after it, even with no floor on the breakaway (brk_min_A 0, where its 0 A
+ * placeholder would be learned) */
 static void test_stickmon_an_unusable_sample_is_no_evidence(void **state)
 {
     egrfw_stickmon_t m;
     egrfw_stickmon_cfg_t c = cfg_default();
+    uint16_t k;
     (void)state;
-    c.still_n = 1u;
-    c.brk_min_A = 0.5f;
+    c.still_n = (uint16_t)(c.lag_n + 3u);
+    c.brk_min_A = 0.0f;
     assert_int_equal(egrfw_stickmon_init(&m, &c), EGRFW_OK);
     egrfw_stickmon_step(&m, 300u, 1.0f, 0.0f, 1u);
-    egrfw_stickmon_step(&m, 300u, 1.0f, 0.0f, 1u);
     egrfw_stickmon_step(&m, 300u, 1.0f, 0.0f, 0u);  /* disabled */
-    egrfw_stickmon_step(&m, 300u, 1.0f, 0.0f, 1u);
-    egrfw_stickmon_step(&m, 305u, 1.0f, 0.0f, 1u);  /* lag_n back: the disabled sample */
+    for (k = 0u; k + 1u < c.still_n; k++) {
+        egrfw_stickmon_step(&m, 300u, 1.0f, 0.0f, 1u);
+    }
+    egrfw_stickmon_step(&m, 305u, 1.0f, 0.0f, 1u);  /* one sample short of a spell */
     ASSERT_NEAR(learned(&m, 0), c.brk_nom_A, 0.0f);
 }
 
@@ -170,15 +174,17 @@ static void test_stickmon_reset_forgets_the_current_history(void **state)
     egrfw_stickmon_t m;
     egrfw_stickmon_cfg_t c = cfg_default();
     (void)state;
-    c.still_n = 1u;
+    c.still_n = (uint16_t)(c.lag_n + 3u);  /* the shortest spell: every sample it reads is since the reset */
     c.brk_min_A = 0.5f;
     assert_int_equal(egrfw_stickmon_init(&m, &c), EGRFW_OK);
     for (int k = 0; k < 2 * EGRFW_STICK_HIST; k++) {
         egrfw_stickmon_step(&m, 300u, 15.0f, 0.0f, 1u);
     }
     egrfw_stickmon_reset(&m);
-    egrfw_stickmon_step(&m, 300u, 0.2f, 0.0f, 1u);
-    egrfw_stickmon_step(&m, 305u, 0.2f, 0.0f, 1u);  /* the samples lag_n before: none since the reset */
+    for (int k = 0; k < (int)c.still_n; k++) {
+        egrfw_stickmon_step(&m, 300u, 0.2f, 0.0f, 1u);
+    }
+    egrfw_stickmon_step(&m, 305u, 0.2f, 0.0f, 1u);
     ASSERT_NEAR(learned(&m, 0), c.brk_nom_A, 0.0f);
     ASSERT_NEAR(learned(&m, 1), c.brk_nom_A, 0.0f);
 }
