@@ -23,7 +23,7 @@ typedef struct {
     float heal_ratio;            /* 1: healed below heal_ratio x nominal ([0, warn_ratio)) */
     float learn;                 /* 1: weight of a new breakaway, (0, 1] */
     float brk_min_A;             /* A: a breakaway sample below this is no sticking evidence (ignored), A (>= 0) */
-    uint16_t still_n;            /* samples: still samples before a motion start counts as a breakaway (>= lag_n + 3) */
+    uint16_t still_n;            /* samples: still samples before a motion start counts as a breakaway (>= 1; init: >= lag_n + 3) */
     uint8_t lag_n;               /* samples: breakaway current taken this many samples before the count change (< 6: two more samples judge the ramp) */
 } egrfw_stickmon_cfg_t;
 
