@@ -345,11 +345,13 @@ static uint8_t egrfw_diag_perf(const egrfw_diag_t *d, const egrfw_diag_obs_t *o,
 }
 
 /* the electrical monitor's step on the frame's means (its still-valve tests on the sensors
- * part's still flags), then the current sensor's offset step on what it observed */
+ * part's still flags), then, on a frame it judged, the current sensor's offset step on what
+ * it observed */
 static void egrfw_diag_elec(egrfw_diag_t *d, const egrfw_diag_obs_t *o)
 {
-    egrfw_elecmon_step(&d->elec, o, o->bridge_on ? d->still_on : d->still_off);
-    (void)egrfw_offmon_step(&d->off, d->elec.emf_V, d->elec.i_filt_A, d->pos.still, o->bridge_on);
+    if (egrfw_elecmon_step(&d->elec, o, o->bridge_on ? d->still_on : d->still_off)) {
+        (void)egrfw_offmon_step(&d->off, d->elec.emf_V, d->elec.i_filt_A, d->pos.still, o->bridge_on);
+    }
     egrfw_diag_results_elec(d);
 }
 

@@ -316,13 +316,13 @@ static float egrfw_elecmon_limit(float x, float lim)
     return egrfw_clampf(x, -lim, lim);
 }
 
-void egrfw_elecmon_step(egrfw_elecmon_t *m, const egrfw_diag_obs_t *o, uint8_t still)
+uint8_t egrfw_elecmon_step(egrfw_elecmon_t *m, const egrfw_diag_obs_t *o, uint8_t still)
 {
     egrfw_elecmon_means_t x;
     float i_last;
     if (m->skip || m->count != m->n) {
         egrfw_elecmon_restart(m);  /* a tick of the step was not finite, or a partial step */
-        return;
+        return 0u;
     }
     x.i = egrfw_elecmon_limit(m->sum_i_A * m->inv_n, 1.0e4f);
     x.v = egrfw_elecmon_limit(m->sum_v_V * m->inv_n, 1.0e3f);
@@ -335,6 +335,7 @@ void egrfw_elecmon_step(egrfw_elecmon_t *m, const egrfw_diag_obs_t *o, uint8_t s
     m->i_step_A = i_last;
     m->stepped = 1u;
     egrfw_elecmon_restart(m);
+    return 1u;
 }
 
 float egrfw_elecmon_take_emf(egrfw_elecmon_t *m)

@@ -66,7 +66,7 @@ uint8_t egrfw_offmon_step(egrfw_offmon_t *m, float emf_V, float i_A, uint16_t st
     const egrfw_offmon_cfg_t *c = m->cfg;
     float dc, di;
     uint8_t sample;
-    if (still_n < c->ref_n || !on) {
+    if (still_n < c->ref_n || !on || !egrfw_isfinite(emf_V) || !egrfw_isfinite(i_A)) {  /* no reference from a NaN */
         m->have_ref = 0u;
         egrfw_debounce_restart(&m->deb);
         return m->deb.result;

@@ -239,6 +239,26 @@ static void test_offmon_scales_with_the_winding_resistance(void **state)
     assert_int_equal(run_r(&m, 0.1f, 0.0f, 8.0f, -2.0f, &n, 100), 0);
 }
 
+/* a non-finite sample takes no reference: the monitor starts afresh and still sees an offset after it */
+static void test_offmon_a_nan_sample_starts_afresh(void **state)
+{
+    const egrfw_offmon_cfg_t c = cfg_default();
+    egrfw_offmon_t m;
+    still_t s = {0.02f, 6.0f, 0.0f, 0.0f};
+    uint16_t n = 0u;
+    (void)state;
+    assert_int_equal(egrfw_offmon_init(&m, &c, 0.1f), EGRFW_OK);
+    (void)run(&m, &s, &n, 40);
+    assert_int_not_equal(egrfw_offmon_step(&m, t_nanf(), 6.0f, n++, 1u), EGRFW_TEST_FAIL);
+    assert_int_equal(m.have_ref, 0);
+    assert_int_not_equal(egrfw_offmon_step(&m, 0.1f, t_nanf(), n++, 1u), EGRFW_TEST_FAIL);
+    assert_int_equal(m.have_ref, 0);
+    (void)run(&m, &s, &n, 40);
+    assert_true(m.c_ref_V == m.c_ref_V);  /* not NaN */
+    s.offset_A = 10.0f;
+    assert_int_equal(run(&m, &s, &n, 40), c.deb.fail_at);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -248,6 +268,7 @@ int main(void)
         cmocka_unit_test(test_offmon_restarts_when_the_counts_move_or_the_bridge_is_off),
         cmocka_unit_test(test_offmon_large_change_is_motion),
         cmocka_unit_test(test_offmon_scales_with_the_winding_resistance),
+        cmocka_unit_test(test_offmon_a_nan_sample_starts_afresh),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

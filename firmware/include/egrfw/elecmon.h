@@ -98,7 +98,8 @@ void egrfw_elecmon_sample(egrfw_elecmon_t *m, const egrfw_diag_obs_t *o);
 /* Every n-th tick, after its sample: the model and the tests on the last n ticks' means
  * (a step with fewer, or with a non-finite tick, judges nothing); the sums start over.
  * still: the valve has not moved for a while (no back-EMF); o: the i_ref_A of the tick. */
-void egrfw_elecmon_step(egrfw_elecmon_t *m, const egrfw_diag_obs_t *o, uint8_t still);
+/* returns 1 when it judged the step (0: a partial step or one with a non-finite tick) */
+uint8_t egrfw_elecmon_step(egrfw_elecmon_t *m, const egrfw_diag_obs_t *o, uint8_t still);
 /* Returns the EMF lower-bound integral since the last call and restarts it, V s. */
 float egrfw_elecmon_take_emf(egrfw_elecmon_t *m);
 /* Qualified open-load result: failed if either test failed. */

@@ -11,7 +11,7 @@
  * tests judge the level.)
  * The change is taken from a reference (c, i) that follows slowly (ref_filt per sample), so
  * the winding's resistance drift over a long hold is none; the reference starts afresh when
- * the counts move or the bridge is off, and the debounce counter with it (a valve starting to
+ * the counts move, the bridge is off or a sample is not finite, and the debounce counter with it (a valve starting to
  * move shows c before the counts: the debounce outlasts the sensor's lag and one count).
  */
 #ifndef EGRFW_OFFMON_H
@@ -25,7 +25,7 @@ typedef struct {
     float tol_rel;               /* 1: resistance error |R - R_nom| at most, as a fraction of R_nom (production, temperature), [0, 10] */
     float creep_V;               /* V: change of c a still valve shows without an offset (creep, noise), V (> 0) */
     float max_A;                 /* A: the largest offset judged (a larger change of c than R_nom max_A is motion), A [1e-3, 1e3] */
-    float ref_filt;              /* 1: the reference's low-pass coefficient per sample, (0, 1] */
+    float ref_filt;              /* 1: the reference's low-pass coefficient per sample, [1e-6, 1] */
     uint16_t ref_n;              /* samples: counts unchanged this long, the reference is taken (>= 1) */
     uint16_t judge_n;            /* samples: ... and this long, the change is judged (>= ref_n) */
     egrfw_debounce_cfg_t deb;    /* 1: offset step, position-task samples */

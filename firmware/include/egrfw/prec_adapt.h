@@ -36,7 +36,7 @@ typedef struct {
     float brk_lo_rel;      /* 1: learned breakaway at least this x calibration (0.6), (0, 1] */
     float brk_hi_rel;      /* 1: ... at most this x calibration, the drift bound (1.12), >= 1 */
     float heal_rel;        /* 1: the drift heals once the two levels' mean is below this x calibration (1.05), (0, brk_hi_rel] */
-    float spring_max_A;    /* A: bound of the spring correction of a band (1), >= 0 */
+    float spring_max_A;    /* A: bound of the spring correction of a band (0.5), >= 0 */
     float jump_max_A;      /* A: a window maximum reached by a larger one-sample step is no sample (8), > 0 */
     float sample_min_rel;  /* 1: a sample below this x calibration is no breakaway (0.3), >= 0 */
     uint8_t still_n;       /* samples: still samples before a count change that counts (20), >= lag_n + window_n, >= 1 */
@@ -44,7 +44,6 @@ typedef struct {
     uint8_t window_n;      /* samples: the window's length (4), 1..4 */
 } egrfw_prec_adapt_cfg_t;
 
-/* Learned (kept across resets, saved in NVM). */
 /* Learned (kept across resets, saved in NVM); each value in [brk_lo_rel, brk_hi_rel] x the
  * calibration of its direction (breakaway open_A, close_A). */
 typedef struct {
