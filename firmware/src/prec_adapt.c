@@ -28,7 +28,12 @@ int32_t egrfw_prec_adapt_init(egrfw_prec_adapt_t *a, const egrfw_prec_adapt_cfg_
     if (r != EGRFW_OK) {
         return r;
     }
-    if (cfg->heal_rel > cfg->brk_hi_rel) {
+    /* a drift bound above the calibration (at it, a new valve would start drifted), and a
+     * heal level the learned values can reach (they stay at or above brk_lo_rel) */
+    if (!(cfg->brk_hi_rel > 1.0f)) {
+        return EGRFW_BAD(egrfw_prec_adapt_cfg_t, brk_hi_rel);
+    }
+    if (cfg->heal_rel > cfg->brk_hi_rel || cfg->heal_rel <= cfg->brk_lo_rel) {
         return EGRFW_BAD(egrfw_prec_adapt_cfg_t, heal_rel);
     }
     /* the window and the sample before it within the still spell (no history from before it) */

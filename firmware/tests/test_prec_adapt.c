@@ -21,7 +21,7 @@ static void test_adapt_init_bounds(void **state)
         {AD(level_rate), 0.0f, 1.0f, T_LO_OPEN, 0, 0},
         {AD(brk_lo_rel), 0.0f, 1.0f, T_LO_OPEN, 0, 0},
         {AD(brk_hi_rel), 1.2f, 10.0f, 0, EGRFW_BAD(egrfw_prec_adapt_cfg_t, heal_rel), 0},  /* >= heal_rel */
-        {AD(heal_rel), 0.0f, 1.5f, T_LO_OPEN, 0, 0},  /* <= brk_hi_rel */
+        {AD(heal_rel), 0.5f, 1.5f, T_LO_OPEN, 0, 0},  /* above brk_lo_rel, <= brk_hi_rel */
         {AD(spring_max_A), 0.0f, 0.0f, T_NO_HI, 0, 0},
         {AD(jump_max_A), 0.0f, 0.0f, T_LO_OPEN | T_NO_HI, 0, 0},
         {AD(sample_min_rel), 0.0f, 0.0f, T_NO_HI, 0, 0},
@@ -33,6 +33,17 @@ static void test_adapt_init_bounds(void **state)
     (void)state;
     c.still_n = 7u;  /* the longest lag and window fit */
     t_bounds(init_adapt, &c, sizeof c, rows, sizeof rows / sizeof rows[0], 0);
+    /* a drift bound at the calibration would start a new valve drifted */
+    c = good;
+    c.brk_hi_rel = 1.0f;
+    c.heal_rel = 0.9f;
+    assert_int_equal(init_adapt(&c), EGRFW_BAD(egrfw_prec_adapt_cfg_t, brk_hi_rel));
+    c.brk_hi_rel = 1.001f;
+    assert_int_equal(init_adapt(&c), EGRFW_OK);
+    /* a heal level at or below the learned values' floor could never be left */
+    c = good;
+    c.heal_rel = c.brk_lo_rel;
+    assert_int_equal(init_adapt(&c), EGRFW_BAD(egrfw_prec_adapt_cfg_t, heal_rel));
 }
 
 /* one position sample; elastic_A the spring the caller looks up at a motion start */

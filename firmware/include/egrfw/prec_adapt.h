@@ -34,8 +34,8 @@ typedef struct {
     float rate;            /* 1: weight of one breakaway sample in its band (0.2), (0, 1] */
     float level_rate;      /* 1: ... in its direction's level (0.15), (0, 1] */
     float brk_lo_rel;      /* 1: learned breakaway at least this x calibration (0.6), (0, 1] */
-    float brk_hi_rel;      /* 1: ... at most this x calibration, the drift bound (1.12), >= 1 */
-    float heal_rel;        /* 1: the drift heals once the two levels' mean is below this x calibration (1.05), (0, brk_hi_rel] */
+    float brk_hi_rel;      /* 1: ... at most this x calibration, the drift bound (1.12), (1, 10] */
+    float heal_rel;        /* 1: the drift heals once the two levels' mean is below this x calibration (1.05), (brk_lo_rel, brk_hi_rel] */
     float spring_max_A;    /* A: bound of the spring correction of a band (0.5), >= 0 */
     float jump_max_A;      /* A: a window maximum reached by a larger one-sample step is no sample (8), > 0 */
     float sample_min_rel;  /* 1: a sample below this x calibration is no breakaway (0.3), >= 0 */
