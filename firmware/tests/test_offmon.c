@@ -44,7 +44,17 @@ static void test_offmon_init_names_the_field(void **state)
     CHECK(deb.inc, 0, BAD_DEB(inc));
     CHECK(deb.pass_at, 1, BAD_DEB(pass_at));
     CHECK(tol_rel, 0.0f, EGRFW_OK);
+    CHECK(tol_rel, 10.0f, EGRFW_OK);
     CHECK(judge_n, c.ref_n, EGRFW_OK);
+    /* each range's ends are in it, just outside them is not */
+    CHECK(max_A, 1.0e-3f, EGRFW_OK);
+    CHECK(max_A, nextafterf(1.0e-3f, 0.0f), BAD(max_A));
+    CHECK(max_A, 1.0e3f, EGRFW_OK);
+    CHECK(max_A, nextafterf(1.0e3f, 2.0e3f), BAD(max_A));
+    CHECK(ref_filt, 1.0e-6f, EGRFW_OK);
+    CHECK(ref_filt, nextafterf(1.0e-6f, 0.0f), BAD(ref_filt));
+    CHECK(ref_filt, 1.0f, EGRFW_OK);
+    CHECK(ref_n, 1u, EGRFW_OK);
 #undef CHECK
 }
 
@@ -239,6 +249,102 @@ static void test_offmon_scales_with_the_winding_resistance(void **state)
     assert_int_equal(run_r(&m, 0.1f, 0.0f, 8.0f, -2.0f, &n, 100), 0);
 }
 
+/* a dirty instance (a reference taken, the counter up) reset, or initialised again, runs as
+ * a fresh one: a still valve whose c sits at -0.5 V (an offset there before the spell: the
+ * level is the zero-point tests') passes */
+static void test_offmon_reset_and_init_start_afresh(void **state)
+{
+    const egrfw_offmon_cfg_t c = cfg_default();
+    egrfw_offmon_t fresh, m;
+    uint16_t k;
+    (void)state;
+    for (int again = 0; again < 2; again++) {
+        assert_int_equal(egrfw_offmon_init(&fresh, &c, 0.1f), EGRFW_OK);
+        assert_int_equal(egrfw_offmon_init(&m, &c, 0.1f), EGRFW_OK);
+        (void)egrfw_offmon_step(&m, 0.0f, 5.0f, 100u, 1u);
+        for (k = 0u; k < 5u; k++) {
+            (void)egrfw_offmon_step(&m, -1.0f, 5.0f, 100u, 1u);
+        }
+        assert_int_equal(m.deb.count, 5);
+        if (again) {
+            assert_int_equal(egrfw_offmon_init(&m, &c, 0.1f), EGRFW_OK);
+        } else {
+            egrfw_offmon_reset(&m);
+        }
+        for (k = 0u; k < (uint16_t)(2 * c.deb.fail_at); k++) {
+            const uint8_t want = egrfw_offmon_step(&fresh, -0.5f, 0.0f, (uint16_t)(100u + k), 1u);
+            assert_int_not_equal(want, EGRFW_TEST_FAIL);
+            assert_int_equal(egrfw_offmon_step(&m, -0.5f, 0.0f, (uint16_t)(100u + k), 1u), want);
+        }
+        assert_int_equal(m.deb.count, fresh.deb.count);
+        assert_int_equal(m.deb.result, EGRFW_TEST_PASS);
+    }
+}
+
+/* c back at exactly 0 (a valve that crept, at rest) is between the reference and zero: the
+ * reference follows, no offset */
+static void test_offmon_c_back_at_zero_is_no_offset(void **state)
+{
+    const egrfw_offmon_cfg_t c = cfg_default();
+    egrfw_offmon_t m;
+    uint16_t n = 100u;
+    (void)state;
+    assert_int_equal(egrfw_offmon_init(&m, &c, 0.1f), EGRFW_OK);
+    for (int k = 0; k < 5; k++) {
+        assert_int_not_equal(egrfw_offmon_step(&m, -0.8f, 5.0f, n++, 1u), EGRFW_TEST_FAIL);
+    }
+    for (int k = 0; k < 2 * c.deb.fail_at; k++) {
+        assert_int_not_equal(egrfw_offmon_step(&m, 0.0f, 5.0f, n++, 1u), EGRFW_TEST_FAIL);
+    }
+    ASSERT_NEAR(m.c_ref_V, 0.0f, 0.0f);
+}
+
+/* c unchanged while the current steps (an offset there before, no resistance error): the
+ * reference takes the new current, so a later offset step is judged against it. +5 A on
+ * the sensor, the current loop 5 -> 25 A, then the offset +10 A more: c moves 1 V with the
+ * reading 10 A up: more than the R error over 10 A (0.5 V) and the creep (0.3 V) */
+static void test_offmon_reference_takes_the_current_when_c_stays(void **state)
+{
+    const egrfw_offmon_cfg_t c = cfg_default();
+    egrfw_offmon_t m;
+    still_t s = {0.0f, 5.0f, 5.0f, 0.0f};
+    uint16_t n = 0u;
+    (void)state;
+    assert_int_equal(egrfw_offmon_init(&m, &c, 0.1f), EGRFW_OK);
+    assert_int_equal(run(&m, &s, &n, 40), 0);  /* a constant c passes, whatever its level */
+    assert_int_equal(m.deb.result, EGRFW_TEST_PASS);
+    s.i_A = 25.0f;
+    assert_int_equal(run(&m, &s, &n, 20), 0);
+    ASSERT_NEAR(m.i_ref_A, 30.0f, 0.0f);
+    s.offset_A = 15.0f;
+    assert_int_equal(run(&m, &s, &n, 40), c.deb.fail_at);
+}
+
+/* the comparisons' edges: a change of exactly R_nom max_A is judged, one above is motion;
+ * exactly the creep allowance (no current change) passes, one above fails */
+static void test_offmon_judges_at_the_edges(void **state)
+{
+    const egrfw_offmon_cfg_t c = cfg_default();
+    egrfw_offmon_t m;
+    (void)state;
+    assert_int_equal(egrfw_offmon_init(&m, &c, 0.1f), EGRFW_OK);
+    (void)egrfw_offmon_step(&m, 0.0f, 5.0f, 100u, 1u);  /* the reference (0 V, 5 A), a pass */
+    assert_int_equal(m.deb.count, -1);
+    (void)egrfw_offmon_step(&m, nextafterf(-0.1f * c.max_A, -1.0e3f), 5.0f, 100u, 1u);
+    assert_int_equal(m.deb.count, -1);  /* not judged */
+    (void)egrfw_offmon_step(&m, -0.1f * c.max_A, 5.0f, 100u, 1u);
+    assert_int_equal(m.deb.count, 1);   /* failed */
+
+    assert_int_equal(egrfw_offmon_init(&m, &c, 0.1f), EGRFW_OK);
+    (void)egrfw_offmon_step(&m, 0.0f, 5.0f, 100u, 1u);
+    (void)egrfw_offmon_step(&m, c.creep_V, 5.0f, 100u, 1u);
+    assert_int_equal(m.deb.count, -2);  /* passed */
+    assert_int_equal(egrfw_offmon_init(&m, &c, 0.1f), EGRFW_OK);
+    (void)egrfw_offmon_step(&m, 0.0f, 5.0f, 100u, 1u);
+    (void)egrfw_offmon_step(&m, nextafterf(c.creep_V, 1.0f), 5.0f, 100u, 1u);
+    assert_int_equal(m.deb.count, 1);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -248,6 +354,10 @@ int main(void)
         cmocka_unit_test(test_offmon_restarts_when_the_counts_move_or_the_bridge_is_off),
         cmocka_unit_test(test_offmon_large_change_is_motion),
         cmocka_unit_test(test_offmon_scales_with_the_winding_resistance),
+        cmocka_unit_test(test_offmon_reset_and_init_start_afresh),
+        cmocka_unit_test(test_offmon_c_back_at_zero_is_no_offset),
+        cmocka_unit_test(test_offmon_reference_takes_the_current_when_c_stays),
+        cmocka_unit_test(test_offmon_judges_at_the_edges),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

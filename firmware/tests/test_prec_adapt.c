@@ -33,6 +33,22 @@ static void test_adapt_init_bounds(void **state)
     (void)state;
     c.still_n = 7u;  /* the longest lag and window fit */
     t_bounds(init_adapt, &c, sizeof c, rows, sizeof rows / sizeof rows[0], 0);
+    /* the lower ends with the cross-field rules met: brk_hi_rel 1 (heal_rel 1), still_n 1
+     * (no lag, a window of 1) */
+    c = good;
+    c.heal_rel = 1.0f;
+    c.brk_hi_rel = 1.0f;
+    assert_int_equal(init_adapt(&c), EGRFW_OK);
+    c.brk_hi_rel = nextafterf(1.0f, 0.0f);
+    c.heal_rel = 0.5f;
+    assert_int_equal(init_adapt(&c), EGRFW_BAD(egrfw_prec_adapt_cfg_t, brk_hi_rel));
+    c = good;
+    c.lag_n = 0u;
+    c.window_n = 1u;
+    c.still_n = 1u;
+    assert_int_equal(init_adapt(&c), EGRFW_OK);
+    c.still_n = 0u;
+    assert_int_equal(init_adapt(&c), EGRFW_BAD(egrfw_prec_adapt_cfg_t, still_n));
 }
 
 /* one position sample; elastic_A the spring the caller looks up at a motion start */
@@ -247,6 +263,184 @@ static void test_adapt_restore(void **state)
     assert_int_equal(egrfw_prec_adapt_restore(&a, &l), EGRFW_BAD(egrfw_prec_adapt_learned_t, brk_A));
 }
 
+static const float flat9[] = {9.0f, 9.0f, 9.0f, 9.0f};
+
+/* a dirty instance (a motion start pending, a long still spell at 30.1 %) reset, or
+ * initialised again: nothing pending, and the still spell starts at the first sample (a
+ * count change from the reset's position, wherever the valve stood before: at 1 % or 30.1 %) */
+static void test_adapt_reset_and_init_start_afresh(void **state)
+{
+    egrfw_prec_adapt_t a;
+    int k;
+    (void)state;
+    for (int how = 0; how < 3; how++) {
+        const float x = (how == 0) ? 1.0f : 30.1f;
+        start(&a, &good);
+        for (k = 0; k < 4; k++) {
+            assert_int_equal(egrfw_prec_adapt_step(&a, 30.0f, 9.0f, 1u), 0u);
+        }
+        assert_int_equal(egrfw_prec_adapt_step(&a, 30.1f, 9.0f, 1u), 1u);  /* pending, not taken */
+        for (k = 0; k < 10; k++) {
+            assert_int_equal(egrfw_prec_adapt_step(&a, 30.1f, 9.0f, 1u), 1u);
+        }
+        if (how == 2) {
+            assert_int_equal(egrfw_prec_adapt_init(&a, &good, &cal), EGRFW_OK);
+        } else {
+            egrfw_prec_adapt_reset(&a);
+        }
+        /* a count change first, then still_n - 1 still samples: too short */
+        for (k = 0; k < good.still_n; k++) {
+            assert_int_equal(egrfw_prec_adapt_step(&a, x, 9.0f, 1u), 0u);
+        }
+        assert_int_equal(egrfw_prec_adapt_step(&a, x + 0.1f, 9.0f, 1u), 0u);
+        /* still_n still samples after the change: a motion start */
+        for (k = 0; k < good.still_n; k++) {
+            assert_int_equal(egrfw_prec_adapt_step(&a, x + 0.1f, 9.0f, 1u), 0u);
+        }
+        assert_int_equal(egrfw_prec_adapt_step(&a, x + 0.2f, 9.0f, 1u), 1u);
+    }
+}
+
+/* still_n 1, no lag, a window of 1: the first sample after a reset is never a motion start
+ * (the window would read the current from before the reset) */
+static void test_adapt_reset_needs_a_spell_seen_whole(void **state)
+{
+    egrfw_prec_adapt_cfg_t c = good;
+    egrfw_prec_adapt_t a;
+    (void)state;
+    c.still_n = 1u;
+    c.lag_n = 0u;
+    c.window_n = 1u;
+    start(&a, &c);
+    assert_int_equal(egrfw_prec_adapt_step(&a, 30.0f, 9.0f, 1u), 0u);
+    assert_int_equal(egrfw_prec_adapt_step(&a, 30.1f, 9.0f, 1u), 1u);  /* 1 still sample suffices */
+    egrfw_prec_adapt_take(&a, 0.0f);
+    for (int k = 0; k < EGRFW_ADAPT_HIST; k++) {
+        assert_int_equal(egrfw_prec_adapt_step(&a, 30.1f, 9.0f, 1u), 0u);  /* the ring full of 9 A */
+    }
+    egrfw_prec_adapt_reset(&a);
+    assert_int_equal(egrfw_prec_adapt_step(&a, 40.0f, 9.0f, 1u), 0u);
+    assert_int_equal(egrfw_prec_adapt_step(&a, 40.1f, 9.0f, 1u), 0u);
+}
+
+/* the still spell: counted from the count change (still_n - 1 after it are too few), from
+ * a sample not learning (learn 0 or a non-finite current: the spell starts there), and
+ * saturating (a spell longer than 255 samples still counts) */
+static void test_adapt_counts_the_still_spell(void **state)
+{
+    egrfw_prec_adapt_t a;
+    int k;
+    (void)state;
+    start(&a, &good);  /* a count change at 30 % */
+    assert_int_equal(spell(&a, 30.0f, flat9, good.still_n - 1, 30.1f, 9.0f, 0.0f), 0u);
+    assert_int_equal(spell(&a, 30.1f, flat9, good.still_n, 30.2f, 9.0f, 0.0f), 1u);
+    /* learn 0 at a new position: the spell starts there */
+    assert_int_equal(egrfw_prec_adapt_step(&a, 40.0f, 9.0f, 0u), 0u);
+    assert_int_equal(spell(&a, 40.0f, flat9, good.still_n, 40.1f, 9.0f, 0.0f), 1u);
+    assert_int_equal(egrfw_prec_adapt_step(&a, 50.0f, 9.0f, 0u), 0u);
+    assert_int_equal(spell(&a, 50.0f, flat9, good.still_n - 1, 50.1f, 9.0f, 0.0f), 0u);
+    assert_int_equal(egrfw_prec_adapt_step(&a, 60.0f, t_nanf(), 1u), 0u);
+    assert_int_equal(spell(&a, 60.0f, flat9, good.still_n, 60.1f, 9.0f, 0.0f), 1u);
+    assert_int_equal(egrfw_prec_adapt_step(&a, 70.0f, t_inff(), 1u), 0u);
+    assert_int_equal(spell(&a, 70.0f, flat9, good.still_n - 1, 70.1f, 9.0f, 0.0f), 0u);
+    for (k = 0; k < 256; k++) {
+        assert_int_equal(feed(&a, 70.1f, 9.0f, 0.0f), 0u);
+    }
+    assert_int_equal(feed(&a, 70.2f, 9.0f, 0.0f), 1u);
+}
+
+/* the window: its maximum wherever it is in it (not the sample before it); reached by a
+ * step of exactly jump_max_A still a sample, by one above not; a maximum held over two
+ * samples rose by 0 at the later one (the valve stood a sample at that current) */
+static void test_adapt_window_maximum(void **state)
+{
+    egrfw_prec_adapt_t a;
+    const float older[] = {0.0f, 12.0f, 10.0f, 9.0f};  /* window {10, 9}, 12 before it */
+    float edge[] = {0.0f, 7.0f, 10.0f, 9.0f};          /* 10 reached from 7: +3 A */
+    const float held[] = {0.0f, 0.0f, 10.0f, 10.0f};   /* 0 -> 10, held */
+    (void)state;
+    start(&a, &good);
+    assert_int_equal(spell(&a, 30.0f, older, 4, 30.1f, 11.0f, 2.0f), 1u);
+    ASSERT_NEAR(a.learned.brk_A[EGRFW_DIR_OPEN][1], 10.0f + 0.5f * (8.0f - 10.0f), 1e-6f);  /* 10 - 2 A spring */
+    assert_int_equal(spell(&a, 30.1f, edge, 4, 30.2f, 11.0f, 0.0f), 1u);
+    edge[1] = nextafterf(7.0f, 0.0f);
+    assert_int_equal(spell(&a, 30.2f, edge, 4, 30.3f, 11.0f, 0.0f), 0u);
+    assert_int_equal(spell(&a, 30.3f, held, 4, 30.4f, 11.0f, 0.0f), 1u);
+}
+
+/* a breakaway of exactly sample_min_rel x calibration is a sample, one below is not */
+static void test_adapt_sample_min_edge(void **state)
+{
+    egrfw_prec_adapt_t a;
+    const float at = good.sample_min_rel * cal.open_A;
+    float i[4];
+    int k;
+    (void)state;
+    start(&a, &good);
+    for (k = 0; k < 4; k++) {
+        i[k] = nextafterf(at, 0.0f);
+    }
+    assert_int_equal(spell(&a, 30.0f, i, 4, 30.1f, at, 0.0f), 1u);
+    ASSERT_NEAR(a.learned.brk_A[EGRFW_DIR_OPEN][1], 10.0f, 0.0f);
+    for (k = 0; k < 4; k++) {
+        i[k] = at;
+    }
+    assert_int_equal(spell(&a, 30.1f, i, 4, 30.2f, at, 0.0f), 1u);
+    ASSERT_NEAR(a.learned.brk_A[EGRFW_DIR_OPEN][1], 10.0f + 0.5f * (at - 10.0f), 1e-6f);
+}
+
+/* the drift over both directions and a calibration below 1 A: levels at brk_hi_rel set it,
+ * whatever the bands' spring corrections (band 0's positive here) */
+static void test_adapt_drift_small_calibration_and_bands(void **state)
+{
+    egrfw_prec_adapt_t a;
+    egrfw_prec_brk_cfg_t small = cal;
+    egrfw_prec_adapt_learned_t l = {{{12.0f, 10.0f, 10.0f, 10.0f}, {8.0f, 8.0f, 8.0f, 8.0f}}, {15.0f, 12.0f}};
+    (void)state;
+    assert_int_equal(egrfw_prec_adapt_init(&a, &good, &cal), EGRFW_OK);
+    assert_int_equal(egrfw_prec_adapt_restore(&a, &l), EGRFW_OK);
+    ASSERT_NEAR(egrfw_prec_adapt_spring(&a, 0u), 1.0f, 0.0f);
+    assert_int_equal(egrfw_prec_adapt_drift(&a), 1u);
+    small.open_A = 0.5f;
+    small.close_A = 0.75f;
+    assert_int_equal(egrfw_prec_adapt_init(&a, &good, &small), EGRFW_OK);
+    for (int k = 0; k < EGRFW_ADAPT_BANDS; k++) {
+        l.brk_A[EGRFW_DIR_OPEN][k] = 0.5f;
+        l.brk_A[EGRFW_DIR_CLOSE][k] = 0.75f;
+    }
+    l.level_A[EGRFW_DIR_OPEN] = 0.75f;    /* 1.5 x 0.5 */
+    l.level_A[EGRFW_DIR_CLOSE] = 1.125f;  /* 1.5 x 0.75 */
+    assert_int_equal(egrfw_prec_adapt_restore(&a, &l), EGRFW_OK);
+    ASSERT_NEAR(egrfw_prec_adapt_rel(&a, EGRFW_DIR_OPEN), 0.5f, 0.0f);
+    ASSERT_NEAR(egrfw_prec_adapt_rel(&a, EGRFW_DIR_CLOSE), 0.5f, 0.0f);
+    assert_int_equal(egrfw_prec_adapt_drift(&a), 1u);
+}
+
+/* the drift is held while the levels' mean is at heal_rel or above: exactly at it held,
+ * below it healed (heal_rel 1.25, every sample taken whole) */
+static void test_adapt_drift_heals_below_heal_rel(void **state)
+{
+    egrfw_prec_adapt_cfg_t c = good;
+    egrfw_prec_adapt_t a;
+    const egrfw_prec_adapt_learned_t l = {{{10.0f, 10.0f, 10.0f, 10.0f}, {8.0f, 8.0f, 8.0f, 8.0f}}, {15.0f, 12.0f}};
+    const float ten[] = {10.0f, 10.0f, 10.0f, 10.0f};
+    const float less[] = {9.5f, 9.5f, 9.5f, 9.5f};
+    (void)state;
+    c.rate = 1.0f;
+    c.level_rate = 1.0f;
+    c.heal_rel = 1.25f;
+    start(&a, &c);
+    assert_int_equal(egrfw_prec_adapt_restore(&a, &l), EGRFW_OK);
+    assert_int_equal(egrfw_prec_adapt_drift(&a), 1u);
+    /* opening level 10 (ratio 1), closing 12 (1.5): mean 1.25 */
+    assert_int_equal(spell(&a, 30.0f, ten, 4, 30.1f, 10.0f, 0.0f), 1u);
+    ASSERT_NEAR(egrfw_prec_adapt_level_A(&a, EGRFW_DIR_OPEN), 10.0f, 0.0f);
+    assert_int_equal(egrfw_prec_adapt_drift(&a), 1u);
+    /* 9.5 (0.95): mean 1.225 */
+    assert_int_equal(spell(&a, 30.1f, less, 4, 30.2f, 9.5f, 0.0f), 1u);
+    assert_int_equal(egrfw_prec_adapt_drift(&a), 0u);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -257,6 +451,13 @@ int main(void)
         cmocka_unit_test(test_adapt_bounds_drift_and_spring),
         cmocka_unit_test(test_adapt_zero_calibration),
         cmocka_unit_test(test_adapt_restore),
+        cmocka_unit_test(test_adapt_reset_and_init_start_afresh),
+        cmocka_unit_test(test_adapt_reset_needs_a_spell_seen_whole),
+        cmocka_unit_test(test_adapt_counts_the_still_spell),
+        cmocka_unit_test(test_adapt_window_maximum),
+        cmocka_unit_test(test_adapt_sample_min_edge),
+        cmocka_unit_test(test_adapt_drift_small_calibration_and_bands),
+        cmocka_unit_test(test_adapt_drift_heals_below_heal_rel),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
