@@ -20,9 +20,9 @@ NM=arm-none-eabi-nm
 OBJDUMP=arm-none-eabi-objdump
 OBJCOPY=arm-none-eabi-objcopy
 FLASH_BUDGET=16384  # the product image (precision): code and its calibration (egrfw_calibration, in flash)
-FLASH_GUARD=24576  # 24 KB, the product image: measured 23,028 B (precision only, the calibration read at
+FLASH_GUARD=24576  # 24 KB, the product image: measured 23,124 B (precision only, the calibration read at
                    # run time); the 16 KB budget is an open target, printed as such; growth beyond fails
-FULL_GUARD=26624   # 26 KB, the full image (every mode, the lab's): measured 24,236 B; growth beyond fails
+FULL_GUARD=26624   # 26 KB, the full image (every mode, the lab's): measured 24,328 B; growth beyond fails
 RAM_BUDGET=4096     # each image: data, bss and the stack
 
 fail() { echo "check_target: FAIL: $*" >&2; exit 1; }
