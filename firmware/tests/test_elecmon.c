@@ -529,6 +529,8 @@ static void test_elecmon_frame_init(void **state)
     ASSERT_NEAR(m.step_s, 10.0f * TS, 1e-9f);
     ASSERT_NEAR(m.filt, 1.0f - 0.3486784f, 1e-5f);  /* ten ticks of 0.1: 1 - 0.9^10 */
     assert_int_equal(m.frozen_w, 250u);
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 11u), EGRFW_OK);
+    assert_int_equal(m.frozen_w, 255u);
     assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 20u), EGRFW_OK);
     assert_int_equal(m.frozen_w, 255u);  /* at most what the debouncer's step takes */
     assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
@@ -660,6 +662,321 @@ static void test_elecmon_frame_no_verdict(void **state)
     assert_true(isfinite(m.i_filt_A) && isfinite(m.r_filt_A) && isfinite(m.emf_V) && isfinite(m.i_model_A));
 }
 
+/* --- the tests' edges and the model's pieces, each from the header's description --- */
+
+/* an observation of a still valve, noise-free, set by hand */
+static egrfw_diag_obs_t obs(float i, float v)
+{
+    plant_t p;
+    plant_init(&p, 0.1f);
+    p.o.i_meas_A = i;
+    p.o.v_applied_V = v;
+    return p.o;
+}
+
+/* a winding at the low edge of the R tolerance (R (1 - rl_tol) and a little): its larger current
+ * is within the band, the sensor passes (the band is band_A + rl_tol / (1 - rl_tol) |i_model|) */
+static void test_elecmon_band_covers_the_resistance_tolerance(void **state)
+{
+    const egrfw_elecmon_cfg_t c = cfg_default();
+    egrfw_elecmon_t m;
+    plant_t p;
+    (void)state;
+    plant_init(&p, c.r_ohm * (1.0f - c.rl_tol) * 1.05f);
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
+    for (int k = 0; k < 400; k++) {
+        run(&m, &p, 0.4f, 1u, 1);  /* 4 A expected, 7.6 A flow */
+        assert_healthy(&m);
+    }
+    assert_int_equal(m.sensor.result, EGRFW_TEST_PASS);
+    assert_int_equal(m.shrt.result, EGRFW_TEST_PASS);
+}
+
+/* n samples of (i[k], v[k]) into a monitor that steps every N ticks: 1 when a stuck reading was seen */
+static uint8_t frozen_seen(const egrfw_elecmon_cfg_t *c, const float *i, const float *v, unsigned n)
+{
+    egrfw_elecmon_t m;
+    assert_int_equal(egrfw_elecmon_init(&m, c, TS, (uint8_t)N), EGRFW_OK);
+    for (unsigned k = 0u; k < n; k++) {
+        egrfw_diag_obs_t o = obs(i[k], v[k]);
+        egrfw_elecmon_sample(&m, &o);
+    }
+    return m.frozen_seen;
+}
+
+/* the run of identical readings and the voltage's travel over it start over at every live reading */
+static void test_elecmon_frozen_run_starts_over(void **state)
+{
+    egrfw_elecmon_cfg_t c = cfg_default();
+    (void)state;
+    assert_int_equal(c.frozen_n, 4u);  /* the sequences below are written for 4 ticks, 0.5 V */
+    ASSERT_NEAR(c.frozen_V, 0.5f, 0.0f);
+    {   /* 3 repeats moving 0.6 V, a live reading, 3 repeats again: never 4 in a row */
+        const float i[9] = {1.0f, 1.0f, 1.0f, 1.0f, 2.0f, 2.0f, 2.0f, 2.0f, 3.0f};
+        const float v[9] = {0.0f, 0.2f, 0.4f, 0.6f, 0.8f, 1.0f, 1.2f, 1.4f, 1.6f};
+        assert_int_equal(frozen_seen(&c, i, v, 9u), 0u);
+        /* ... and 4 repeats moving 0.8 V: stuck */
+        const float i4[6] = {1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 3.0f};
+        assert_int_equal(frozen_seen(&c, i4, v, 6u), 1u);
+    }
+    {   /* 3 repeats moving 0.45 V, a live reading, 4 repeats moving 0.1 V: the travel is the run's */
+        const float i[10] = {1.0f, 1.0f, 1.0f, 1.0f, 2.0f, 2.0f, 2.0f, 2.0f, 2.0f, 3.0f};
+        const float v[10] = {0.0f, 0.15f, 0.3f, 0.45f, 0.45f, 0.475f, 0.5f, 0.525f, 0.55f, 0.55f};
+        assert_int_equal(frozen_seen(&c, i, v, 10u), 0u);
+    }
+    {   /* the voltage moved by exactly frozen_V over the run: stuck */
+        const float i[8] = {1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f};
+        const float v[8] = {0.0f, 0.125f, 0.25f, 0.375f, 0.5f, 0.5f, 0.5f, 0.5f};
+        assert_int_equal(frozen_seen(&c, i, v, 8u), 1u);
+        const float w[8] = {0.0f, 0.125f, 0.25f, 0.375f, 0.375f, 0.375f, 0.375f, 0.375f};
+        assert_int_equal(frozen_seen(&c, i, w, 8u), 0u);
+    }
+    {   /* a larger frozen_V: the voltage must travel that far */
+        const float i[8] = {1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f};
+        const float v[8] = {0.0f, 0.5f, 1.0f, 1.5f, 2.0f, 2.5f, 3.0f, 3.5f};
+        c.frozen_V = 2.0f;
+        assert_int_equal(frozen_seen(&c, i, v, 8u), 1u);
+        c.frozen_V = 4.0f;
+        assert_int_equal(frozen_seen(&c, i, v, 8u), 0u);
+    }
+}
+
+/* a still valve whose current ramps: v = R i + L di/dt, no back-EMF (the model's L di/dt is
+ * the change of the current over the step); a constant current from the first step on: none either */
+static void test_elecmon_emf_of_a_current_ramp_is_zero(void **state)
+{
+    const egrfw_elecmon_cfg_t c = cfg_default();
+    egrfw_elecmon_t m;
+    (void)state;
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
+    for (int k = 1; k <= 100; k++) {
+        const float i = 0.1f * (float)k;  /* 2000 A/s: L di/dt = 0.2 V */
+        egrfw_diag_obs_t o = obs(i, c.r_ohm * i + c.l_H * 0.1f / TS);
+        tick1(&m, &o, 0u);
+        assert_true(fabsf(m.emf_V) < 0.02f);
+    }
+    ASSERT_NEAR(egrfw_elecmon_take_emf(&m), 0.0f, 0.0f);
+    egrfw_elecmon_reset(&m);
+    for (int k = 0; k < 50; k++) {
+        egrfw_diag_obs_t o = obs(5.0f, 5.0f * c.r_ohm);
+        tick1(&m, &o, 0u);
+        assert_true(fabsf(m.emf_V) < 1.0e-3f);
+    }
+    ASSERT_NEAR(egrfw_elecmon_take_emf(&m), 0.0f, 0.0f);
+}
+
+/* bridge off: the model current freewheels into the supply, L di/dt = -vbat - R i (backward
+ * Euler over the step), until it is gone; then it stays 0 */
+static void test_elecmon_model_freewheels_when_off(void **state)
+{
+    const egrfw_elecmon_cfg_t c = cfg_default();
+    const float a = 1.0f / (1.0f + TS * c.r_ohm / c.l_H);
+    egrfw_elecmon_t m;
+    (void)state;
+    for (int sign = -1; sign <= 1; sign += 2) {
+        int zero = 0;
+        assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
+        for (int k = 0; k < 400; k++) {
+            egrfw_diag_obs_t o = obs((float)sign * 5.0f, (float)sign * 0.5f);
+            tick1(&m, &o, 1u);
+        }
+        ASSERT_NEAR(m.i_model_A, (float)sign * 5.0f, 0.05f);
+        for (int k = 0; k < 40; k++) {
+            egrfw_diag_obs_t o = obs(0.0f, 0.0f);
+            const float im = m.i_model_A;
+            const float fw = a * (im - (float)sign * TS / c.l_H * 2.0f);  /* a 2 V supply: slow */
+            o.bridge_on = 0u;
+            o.vbat_V = 2.0f;
+            tick1(&m, &o, 1u);
+            if ((float)sign * fw > 0.0f) {
+                ASSERT_NEAR(m.i_model_A, fw, 1.0e-4f);
+            } else {
+                ASSERT_NEAR(m.i_model_A, 0.0f, 0.0f);  /* gone: no current the other way */
+                zero++;
+            }
+        }
+        assert_true(zero > 20);
+    }
+    /* no current: none appears */
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
+    for (int k = 0; k < 10; k++) {
+        egrfw_diag_obs_t o = obs(0.0f, 0.0f);
+        o.bridge_on = 0u;
+        tick1(&m, &o, 1u);
+        ASSERT_NEAR(m.i_model_A, 0.0f, 0.0f);
+    }
+}
+
+/* infinite readings are not finite either: the tick judges nothing */
+static void test_elecmon_infinite_tick_is_skipped(void **state)
+{
+    const egrfw_elecmon_cfg_t c = cfg_default();
+    egrfw_elecmon_t m, before;
+    plant_t p;
+    (void)state;
+    memset(&m, 0, sizeof(m));
+    plant_init(&p, 0.1f);
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
+    run(&m, &p, 0.5f, 1u, 50);
+    before = m;
+    p.o.i_meas_A = (float)INFINITY;
+    tick1(&m, &p.o, 1u);
+    p.o.i_meas_A = 1.0f;
+    p.o.vbat_V = (float)INFINITY;
+    tick1(&m, &p.o, 1u);
+    p.o.vbat_V = 12.0f;
+    p.o.i_ref_A = -(float)INFINITY;
+    tick1(&m, &p.o, 1u);
+    assert_memory_equal(&m, &before, sizeof(m));
+}
+
+/* the trip is above oc_A, not at it */
+static void test_elecmon_overcurrent_edge(void **state)
+{
+    const egrfw_elecmon_cfg_t c = cfg_default();
+    egrfw_elecmon_t m;
+    (void)state;
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
+    for (int k = 0; k < 200; k++) {
+        egrfw_diag_obs_t o = obs(-c.oc_A, 3.0f);
+        tick1(&m, &o, 0u);
+    }
+    assert_int_equal(m.oc.result, EGRFW_TEST_PASS);
+}
+
+/* a step of n ticks with a non-finite one among them judges nothing, even when the caller
+ * sampled one tick more than n */
+static void test_elecmon_frame_nonfinite_among_n(void **state)
+{
+    const egrfw_elecmon_cfg_t c = cfg_default();
+    egrfw_elecmon_t m;
+    plant_t p;
+    int16_t before;
+    (void)state;
+    plant_init(&p, 0.1f);
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, (uint8_t)N), EGRFW_OK);
+    for (int k = 0; k < 30; k++) {
+        frame(&m, &p, 0.5f, 1u);
+    }
+    before = m.sensor.count;
+    for (unsigned k = 0u; k < N + 1u; k++) {
+        plant_step(&p, 0.5f);
+        p.o.i_ref_A = (k == 4u) ? (float)NAN : 0.0f;
+        egrfw_elecmon_sample(&m, &p.o);
+    }
+    assert_int_equal(m.count, N);
+    {
+        const float i_filt = m.i_filt_A, i_model = m.i_model_A, r_filt = m.r_filt_A;
+        egrfw_elecmon_step(&m, &p.o, 1u);
+        assert_true(m.i_filt_A == i_filt && m.i_model_A == i_model && m.r_filt_A == r_filt);
+    }
+    assert_int_equal(m.sensor.count, before);
+    assert_int_equal(m.count, 0u);
+    /* ... as does a partial step (the filters and the model stand) */
+    for (unsigned k = 0u; k < N - 1u; k++) {
+        plant_step(&p, 0.5f);
+        egrfw_elecmon_sample(&m, &p.o);
+    }
+    {
+        const float i_filt = m.i_filt_A, i_model = m.i_model_A, r_filt = m.r_filt_A;
+        egrfw_elecmon_step(&m, &p.o, 1u);
+        assert_true(m.i_filt_A == i_filt && m.i_model_A == i_model && m.r_filt_A == r_filt);
+    }
+}
+
+/* open load while moving: at least sat_duty of the supply and at least open_expect_A asked for,
+ * measured below open_max_A; judged on the frame's means as on the tick's */
+static void test_elecmon_open_while_moving_edges(void **state)
+{
+    egrfw_elecmon_cfg_t c = cfg_default();
+    egrfw_elecmon_t m;
+    plant_t p;
+    (void)state;
+    /* the frame's mean supply */
+    plant_init(&p, 1.0e6f);
+    p.o.i_ref_A = 20.0f;
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, (uint8_t)N), EGRFW_OK);
+    for (int k = 0; k < 25; k++) {
+        frame(&m, &p, 12.0f, 0u);
+    }
+    assert_int_equal(m.open_sat.result, EGRFW_TEST_FAIL);
+    /* half the duty: no verdict */
+    plant_init(&p, 1.0e6f);
+    p.o.i_ref_A = 20.0f;
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
+    run(&m, &p, 6.0f, 0u, 400);
+    assert_int_equal(m.open_sat.result, EGRFW_TEST_NONE);
+    /* exactly sat_duty, exactly open_expect_A asked for: judged */
+    plant_init(&p, 1.0e6f);
+    p.o.i_ref_A = -c.open_expect_A;
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
+    run(&m, &p, c.sat_duty * 12.0f, 0u, 400);
+    assert_int_equal(m.open_sat.result, EGRFW_TEST_FAIL);
+    /* a reading of exactly open_max_A is not below it (filt 1: the filter is the reading) */
+    c.filt = 1.0f;
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
+    for (int k = 0; k < 400; k++) {
+        egrfw_diag_obs_t o = obs(c.open_max_A, 12.0f);
+        o.i_ref_A = 20.0f;
+        tick1(&m, &o, 0u);
+    }
+    assert_int_equal(m.open_sat.result, EGRFW_TEST_PASS);
+    /* ... nor at the still valve */
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
+    for (int k = 0; k < 400; k++) {
+        egrfw_diag_obs_t o = obs(c.open_max_A, 0.5f);
+        tick1(&m, &o, 1u);
+    }
+    assert_int_equal(m.open.result, EGRFW_TEST_PASS);
+}
+
+/* bridge off and still: the first verdict after off_n ticks, not one later */
+static void test_elecmon_off_n_edge(void **state)
+{
+    const egrfw_elecmon_cfg_t c = cfg_default();
+    egrfw_elecmon_t m;
+    (void)state;
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
+    for (int k = 1; k <= (int)c.off_n; k++) {
+        egrfw_diag_obs_t o = obs(0.0f, 0.0f);
+        o.bridge_on = 0u;
+        o.i_meas_A = 0.001f * (float)(k & 1);  /* a live reading */
+        tick1(&m, &o, 1u);
+        assert_int_equal(m.sensor.count, (k < (int)c.off_n) ? 0 : -c.sensor_deb.dec);
+    }
+    /* a reading of exactly band_A is within it (filt 1: the filter is the reading) */
+    {
+        egrfw_elecmon_cfg_t c1 = c;
+        c1.filt = 1.0f;
+        assert_int_equal(egrfw_elecmon_init(&m, &c1, TS, 1u), EGRFW_OK);
+        for (int k = 0; k < (int)c.off_n + 200; k++) {
+            egrfw_diag_obs_t o = obs((k & 1) ? c.band_A : -c.band_A, 0.0f);
+            o.bridge_on = 0u;
+            tick1(&m, &o, 1u);
+        }
+        assert_int_equal(m.sensor.result, EGRFW_TEST_PASS);
+    }
+}
+
+/* a reading of the right sign, too large for a small current: a resistance change looks the
+ * same, so it is no evidence against the sensor (no tolerance band here to hide it) */
+static void test_elecmon_right_sign_is_no_sensor_evidence(void **state)
+{
+    egrfw_elecmon_cfg_t c = cfg_default();
+    egrfw_elecmon_t m;
+    (void)state;
+    c.rl_tol = 0.0f;
+    assert_int_equal(egrfw_elecmon_init(&m, &c, TS, 1u), EGRFW_OK);
+    for (int k = 0; k < 400; k++) {
+        egrfw_diag_obs_t o = obs(1.2f, 0.06f);  /* the model: 0.6 A */
+        o.i_meas_A = 1.2f + 0.001f * (float)(k & 1);
+        tick1(&m, &o, 1u);
+    }
+    assert_true(fabsf(m.r_filt_A) > c.band_A);  /* out of the band */
+    assert_int_equal(m.sensor.result, EGRFW_TEST_NONE);
+    assert_int_not_equal(m.shrt.result, EGRFW_TEST_FAIL);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -679,6 +996,16 @@ int main(void)
         cmocka_unit_test(test_elecmon_frame_verdicts),
         cmocka_unit_test(test_elecmon_frame_frozen),
         cmocka_unit_test(test_elecmon_frame_no_verdict),
+        cmocka_unit_test(test_elecmon_band_covers_the_resistance_tolerance),
+        cmocka_unit_test(test_elecmon_frozen_run_starts_over),
+        cmocka_unit_test(test_elecmon_emf_of_a_current_ramp_is_zero),
+        cmocka_unit_test(test_elecmon_model_freewheels_when_off),
+        cmocka_unit_test(test_elecmon_infinite_tick_is_skipped),
+        cmocka_unit_test(test_elecmon_overcurrent_edge),
+        cmocka_unit_test(test_elecmon_frame_nonfinite_among_n),
+        cmocka_unit_test(test_elecmon_open_while_moving_edges),
+        cmocka_unit_test(test_elecmon_off_n_edge),
+        cmocka_unit_test(test_elecmon_right_sign_is_no_sensor_evidence),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
