@@ -82,6 +82,11 @@ static uint8_t status(const rig_t *r, uint8_t id)
     return egrfw_dtc_status(&r->d.dtc, id);
 }
 
+static uint8_t status_of(const egrfw_diag_t *d, uint8_t id)
+{
+    return egrfw_dtc_status(&d->dtc, id);
+}
+
 static void assert_no_dtc(const rig_t *r)
 {
     for (uint8_t k = 0u; k < EGRFW_DTC_COUNT; k++) {
@@ -369,9 +374,12 @@ static void test_diag_save_restore(void **state)
     r.o.pos_adc = 0u;
     rig_run(&r, 100);
     egrfw_diag_save(&r.d, &nvm);
+    assert_true((status(&r, EGRFW_DTC_LEARN_CLOSED) & EGRFW_DTC_TNCTOC) == 0u);  /* learned: passed */
+    nvm.stick.brk_A[0] = 2.5f;  /* a learned breakaway */
     rig_init(&s);
     assert_int_equal(egrfw_diag_restore(&s.d, &nvm), EGRFW_OK);
     assert_memory_equal(&s.d.dtc.mem, &r.d.dtc.mem, sizeof(s.d.dtc.mem));
+    ASSERT_NEAR(s.d.stick.learned.brk_A[0], 2.5f, 0.0f);
     ASSERT_NEAR(s.d.stop.learned.closed_adc, 12.0f, 0.0f);
     /* the next power-up: the new cycle starts from the restored memory */
     egrfw_diag_new_cycle(&s.d, 1u);
@@ -414,6 +422,11 @@ static void test_diag_edges(void **state)
     ff = &r.d.dtc.mem.entry[EGRFW_DTC_INTERNAL].ff;
     assert_true((status(&r, EGRFW_DTC_INTERNAL) & EGRFW_DTC_TF) != 0u);
     assert_true(isfinite(ff->current_A) && isfinite(ff->vbat_V) && isfinite(ff->setpoint_pct) && isfinite(ff->pos_pct));
+    ASSERT_NEAR(ff->current_A, 0.0f, 0.0f);  /* a value that is not finite is stored as 0 */
+    ASSERT_NEAR(ff->vbat_V, 0.0f, 0.0f);
+    ASSERT_NEAR(ff->setpoint_pct, 0.0f, 0.0f);
+    ASSERT_NEAR(ff->pos_pct, 0.0f, 0.0f);
+    assert_true(ff->t_bridge_C == r.d.bridge.t_C && ff->t_winding_C == r.d.winding.t_C);
     assert_int_equal(r.d.out.reaction, EGRFW_REACT_OFF);
     /* the supply suspension under a more severe reaction does not lower it */
     assert_true(r.d.supply.suspend);
@@ -586,6 +599,326 @@ static void test_diag_reports_one_dtc_a_tick(void **state)
         assert_int_equal(unreported(&r), n - 1);
         n--;
     }
+    /* a standing failure is reported once */
+    r.o.setpoint_invalid = 1u;
+    rig_run(&r, SECOND / 5);
+    assert_true((status(&r, EGRFW_DTC_SETPOINT) & EGRFW_DTC_TF) != 0u);
+    assert_int_equal(unreported(&r), 0);
+}
+
+/* pos_ts: 1 to 255 ticks, rounded to the nearest; else it fails as winding.tau_s; i_max from the
+ * derating floors up to 1e3 A, both ends included */
+static void test_diag_init_frame_and_limit_edges(void **state)
+{
+    egrfw_diag_cfg_t c;
+    egrfw_diag_t d;
+    (void)state;
+    egrfw_diag_cfg_default(&c);
+#define BAD(field) EGRFW_BAD(egrfw_diag_cfg_t, field)
+    assert_int_equal(egrfw_diag_init(&d, &c, 20.0f, TS, 0.5f * TS), EGRFW_OK);  /* 0.5 rounds to 1 */
+    assert_int_equal(d.frame_n, 1u);
+    assert_int_equal(egrfw_diag_init(&d, &c, 20.0f, TS, 1.1f * TS), EGRFW_OK);
+    assert_int_equal(d.frame_n, 1u);
+    assert_int_equal(egrfw_diag_init(&d, &c, 20.0f, TS, 0.4f * TS), BAD(winding.tau_s));
+    assert_int_equal(egrfw_diag_init(&d, &c, 20.0f, TS, 10.4f * TS), EGRFW_OK);
+    assert_int_equal(d.frame_n, 10u);
+    assert_int_equal(egrfw_diag_init(&d, &c, 20.0f, TS, 10.6f * TS), EGRFW_OK);
+    assert_int_equal(d.frame_n, 11u);
+    assert_int_equal(egrfw_diag_init(&d, &c, 20.0f, TS, 255.0f * TS), EGRFW_OK);
+    assert_int_equal(d.frame_n, 255u);
+    assert_int_equal(d.elec.n, 255u);  /* the electrical step: the frame */
+    assert_int_equal(egrfw_diag_init(&d, &c, 20.0f, TS, 256.0f * TS), BAD(winding.tau_s));
+    assert_int_equal(egrfw_diag_init(&d, &c, 20.0f, TS, 300.0f * TS), BAD(winding.tau_s));
+    assert_int_equal(egrfw_diag_init(&d, &c, 20.0f, TS, 1000.0f * TS), BAD(winding.tau_s));
+    /* i_max */
+    c.bridge.i_floor_A = c.winding.i_floor_A;
+    assert_int_equal(egrfw_diag_init(&d, &c, c.winding.i_floor_A, TS, POS_TS), EGRFW_OK);
+    assert_int_equal(egrfw_diag_init(&d, &c, 1.0e3f, TS, POS_TS), EGRFW_OK);
+    assert_int_equal(egrfw_diag_init(&d, &c, 1.2e3f, TS, POS_TS), BAD(winding.i_floor_A));
+    c.bridge.i_floor_A = 9.0f;
+    c.winding.i_floor_A = 7.0f;
+    assert_int_equal(egrfw_diag_init(&d, &c, 9.0f, TS, POS_TS), EGRFW_OK);
+#undef BAD
+}
+
+/* init starts from nothing: whatever the memory held, the first output is RUN at i_max with
+ * nothing judged, and the first tick reports nothing not judged */
+static void test_diag_init_is_a_clean_start(void **state)
+{
+    egrfw_diag_cfg_t c;
+    egrfw_diag_t d;
+    egrfw_diag_obs_t o;
+    (void)state;
+    egrfw_diag_cfg_default(&c);
+    memset(&d, 0xA5, sizeof(d));
+    assert_int_equal(egrfw_diag_init(&d, &c, 20.0f, TS, POS_TS), EGRFW_OK);
+    assert_int_equal(d.out.reaction, EGRFW_REACT_RUN);
+    ASSERT_NEAR(d.out.i_lim_A, 20.0f, 0.0f);
+    ASSERT_NEAR(d.out.i_override_A, 0.0f, 0.0f);
+    ASSERT_NEAR(d.out.setpoint_pct, 0.0f, 0.0f);
+    assert_int_equal(d.out.clean_active, 0u);
+    assert_int_equal(d.confirmed, 0u);
+    memset(&o, 0, sizeof(o));
+    o.vbat_V = 12.0f;
+    o.bridge_on = 1u;
+    o.active = 1u;
+    {
+        uint8_t st[EGRFW_DTC_COUNT];
+        for (uint8_t id = 0u; id < EGRFW_DTC_COUNT; id++) {
+            st[id] = status_of(&d, id);
+        }
+        for (int k = 0; k < 30; k++) {
+            egrfw_diag_step(&d, &o);  /* no part runs: no monitor judges, nothing is reported */
+            for (uint8_t id = 0u; id < EGRFW_DTC_COUNT; id++) {
+                if (id != EGRFW_DTC_OVERCURRENT && id != EGRFW_DTC_INTERNAL) {  /* (judged every tick) */
+                    assert_int_equal(status_of(&d, id), st[id]);
+                }
+            }
+        }
+    }
+    assert_int_equal(d.out.reaction, EGRFW_REACT_RUN);
+}
+
+/* reset from a dirty state: the monitors start over, the next ticks as in a fresh instance
+ * (the DTC memory and the learned values stay) */
+static void test_diag_reset_is_a_fresh_start(void **state)
+{
+    rig_t r;
+    egrfw_diag_t *fresh = test_malloc(sizeof(egrfw_diag_t));
+    egrfw_diag_obs_t o;
+    (void)state;
+    rig_init(&r);
+    memset(fresh, 0, sizeof(*fresh));
+    assert_int_equal(egrfw_diag_init(fresh, &r.cfg, 20.0f, TS, POS_TS), EGRFW_OK);
+    /* dirty: a deviation, a jam and its retry, hot parts, an over-current, a cleaning, a bad setpoint */
+    rig_run(&r, WARM);
+    egrfw_diag_request_cleaning(&r.d);
+    r.o.setpoint_pct = 80.0f;
+    r.v = 1.95f;
+    for (int k = 0; k < SECOND && r.d.out.reaction != EGRFW_REACT_RETRY; k++) {
+        rig_tick(&r);
+    }
+    assert_int_equal(r.d.out.reaction, EGRFW_REACT_RETRY);
+    rig_run(&r, 37);
+    r.o.setpoint_invalid = 1u;
+    r.o.nonfinite = 1u;
+    rig_run(&r, 5);
+    egrfw_diag_reset(&r.d);
+    assert_int_equal(r.d.out.reaction, EGRFW_REACT_RUN);
+    ASSERT_NEAR(r.d.out.i_lim_A, 20.0f, 0.0f);
+    ASSERT_NEAR(r.d.out.i_override_A, 0.0f, 0.0f);
+    ASSERT_NEAR(r.d.out.setpoint_pct, 0.0f, 0.0f);
+    assert_int_equal(r.d.tick, 0u);           /* ticks since the last reset */
+    assert_int_equal(r.d.i2_n, 0u);           /* no current since */
+    ASSERT_NEAR(r.d.i2_sum_A2, 0.0f, 0.0f);
+    assert_int_equal(r.d.still_on, 0u);       /* not still until the sensors part says so */
+    assert_int_equal(r.d.still_off, 0u);
+    assert_int_equal(r.d.fail_now | r.d.pass_now | r.d.latched, 0u);  /* nothing judged */
+    /* the monitors as fresh ones */
+    assert_memory_equal(&r.d.pos, &fresh->pos, sizeof(fresh->pos));
+    assert_memory_equal(&r.d.elec, &fresh->elec, sizeof(fresh->elec));
+    assert_memory_equal(&r.d.off, &fresh->off, sizeof(fresh->off));
+    assert_memory_equal(&r.d.supply, &fresh->supply, sizeof(fresh->supply));
+    assert_memory_equal(&r.d.winding, &fresh->winding, sizeof(fresh->winding));
+    assert_memory_equal(&r.d.bridge, &fresh->bridge, sizeof(fresh->bridge));
+    assert_memory_equal(&r.d.dev, &fresh->dev, sizeof(fresh->dev));
+    assert_memory_equal(&r.d.jam, &fresh->jam, sizeof(fresh->jam));
+    assert_memory_equal(&r.d.clean, &fresh->clean, sizeof(fresh->clean));
+    assert_memory_equal(&r.d.internal, &fresh->internal, sizeof(fresh->internal));
+    assert_memory_equal(&r.d.setpoint, &fresh->setpoint, sizeof(fresh->setpoint));
+    assert_int_equal(r.d.stick.result, fresh->stick.result);
+    assert_int_equal(r.d.stop.closed_result, fresh->stop.closed_result);
+    assert_int_equal(r.d.stop.open_result, fresh->stop.open_result);
+    /* and tick by tick the same */
+    o = r.o;
+    o.setpoint_invalid = 0u;
+    o.nonfinite = 0u;
+    o.setpoint_pct = 50.0f;
+    o.v_applied_V = 0.4f;
+    for (uint32_t k = 0u; k < 2000u; k++) {
+        o.i_meas_A = 4.0f + 0.01f * (float)(k & 3u);
+        o.parts = FRAME_PARTS(k);
+        egrfw_diag_step(&r.d, &o);
+        egrfw_diag_step(fresh, &o);
+        assert_int_equal(r.d.out.reaction, fresh->out.reaction);
+        assert_true(r.d.out.i_lim_A == fresh->out.i_lim_A);
+        assert_int_equal(r.d.fail_now, fresh->fail_now);
+        assert_int_equal(r.d.pass_now, fresh->pass_now);
+    }
+    test_free(fresh);
+}
+
+/* a new operation cycle: the standing results are reported afresh into the new cycle */
+static void test_diag_new_cycle_reports_afresh(void **state)
+{
+    rig_t r;
+    (void)state;
+    rig_init(&r);
+    r.o.setpoint_invalid = 1u;
+    rig_run(&r, SECOND / 5);
+    assert_true((status(&r, EGRFW_DTC_SETPOINT) & EGRFW_DTC_TF) != 0u);
+    assert_true((status(&r, EGRFW_DTC_POS_LOW) & EGRFW_DTC_TNCTOC) == 0u);
+    egrfw_diag_new_cycle(&r.d, 0u);
+    assert_true((status(&r, EGRFW_DTC_POS_LOW) & EGRFW_DTC_TNCTOC) != 0u);
+    rig_run(&r, SECOND / 5);
+    assert_true((status(&r, EGRFW_DTC_SETPOINT) & EGRFW_DTC_TFTOC) != 0u);  /* failed again this cycle */
+    assert_true((status(&r, EGRFW_DTC_POS_LOW) & EGRFW_DTC_TNCTOC) == 0u);  /* passed again this cycle */
+}
+
+/* confirmedDTC per DTC, as the memory says: after a report, a restore, a clear */
+static void test_diag_confirmed_bits(void **state)
+{
+    rig_t r, s;
+    egrfw_diag_nvm_t nvm;
+    uint32_t want = 0u;
+    (void)state;
+    rig_init(&r);
+    rig_run(&r, SECOND / 5);
+    assert_int_equal(r.d.confirmed, 0u);  /* a score of passes reported: none confirmed */
+    r.o.setpoint_invalid = 1u;
+    for (int cycle = 0; cycle < 3; cycle++) {  /* failed in cycle after cycle: confirmed */
+        rig_run(&r, SECOND / 5);
+        egrfw_diag_new_cycle(&r.d, 1u);
+    }
+    rig_run(&r, SECOND / 5);
+    for (uint8_t k = 0u; k < EGRFW_DTC_COUNT; k++) {
+        if ((status(&r, k) & EGRFW_DTC_CDTC) != 0u) {
+            want |= 1u << k;
+        }
+    }
+    assert_true((want & (1u << EGRFW_DTC_SETPOINT)) != 0u);
+    assert_int_equal(r.d.confirmed, want);
+    memset(&nvm, 0, sizeof(nvm));
+    egrfw_diag_save(&r.d, &nvm);
+    rig_init(&s);
+    assert_int_equal(s.d.confirmed, 0u);
+    assert_int_equal(egrfw_diag_restore(&s.d, &nvm), EGRFW_OK);
+    assert_int_equal(s.d.confirmed, want);
+    egrfw_diag_clear(&s.d, EGRFW_DTC_ALL);
+    assert_int_equal(s.d.confirmed, 0u);
+}
+
+/* the thermal models take the mean I2 of the ticks since the last inputs part */
+static void test_diag_thermal_mean_current(void **state)
+{
+    rig_t a, b;
+    float t0;
+    (void)state;
+    rig_init(&a);
+    rig_init(&b);
+    a.cfg.winding.tau_s = 0.05f;  /* fast: a frame's heating shows */
+    b.cfg.winding.tau_s = 0.05f;
+    assert_int_equal(egrfw_diag_init(&a.d, &a.cfg, 20.0f, TS, POS_TS), EGRFW_OK);
+    assert_int_equal(egrfw_diag_init(&b.d, &b.cfg, 20.0f, TS, POS_TS), EGRFW_OK);
+    a.o.parts = EGRFW_DIAG_PARTS;
+    a.o.i_meas_A = 0.0f;
+    egrfw_diag_step(&a.d, &a.o);
+    b.o = a.o;
+    egrfw_diag_step(&b.d, &b.o);
+    /* the next thermal tick at once (its own sample of 3 A), or after three more: the same mean */
+    a.o.parts = EGRFW_DIAG_PART_THERMAL;
+    a.o.i_meas_A = 3.0f;
+    egrfw_diag_step(&a.d, &a.o);
+    b.o.parts = 0u;
+    b.o.i_meas_A = 3.0f;
+    for (int k = 0; k < 3; k++) {
+        egrfw_diag_step(&b.d, &b.o);
+    }
+    b.o.parts = EGRFW_DIAG_PART_THERMAL;
+    egrfw_diag_step(&b.d, &b.o);
+    assert_true(a.d.winding.t_C > a.cfg.winding.t_amb_C);
+    assert_true(a.d.winding.t_C == b.d.winding.t_C);
+    assert_int_equal(a.d.i2_n, 0u);
+    ASSERT_NEAR(a.d.i2_sum_A2, 0.0f, 0.0f);
+    /* the next with no finite sample at all: a zero mean, the winding cools; the frame's current is 0 */
+    t0 = a.d.winding.t_C;
+    a.o.i_meas_A = (float)NAN;
+    egrfw_diag_step(&a.d, &a.o);
+    assert_true(a.d.winding.t_C < t0);
+    ASSERT_NEAR(a.d.frame.i_A, 0.0f, 0.0f);
+    assert_int_equal(a.d.i2_n, 0u);
+    /* the sample count saturates */
+    a.o.parts = 0u;
+    a.o.i_meas_A = 1.0f;
+    for (int k = 0; k < 70000; k++) {
+        egrfw_diag_step(&a.d, &a.o);
+    }
+    assert_int_equal(a.d.i2_n, 0xFFFFu);
+}
+
+/* each part judges in its own tick (D21): the supply alone, the thermal models alone report
+ * theirs; the cleaning routine runs only in the performance part's ticks */
+static void test_diag_parts_in_their_own_ticks(void **state)
+{
+    rig_t r;
+    (void)state;
+    rig_init(&r);
+    r.o.parts = EGRFW_DIAG_PART_SUPPLY;
+    for (int k = 0; k < 200; k++) {
+        egrfw_diag_step(&r.d, &r.o);
+    }
+    assert_true((status(&r, EGRFW_DTC_VBAT_HIGH) & EGRFW_DTC_TNCTOC) == 0u);
+    assert_true((status(&r, EGRFW_DTC_SETPOINT) & EGRFW_DTC_TNCTOC) == 0u);
+    assert_true((status(&r, EGRFW_DTC_WINDING_HOT) & EGRFW_DTC_TNCTOC) != 0u);
+    rig_init(&r);
+    r.o.parts = EGRFW_DIAG_PART_THERMAL;
+    for (int k = 0; k < 200; k++) {
+        egrfw_diag_step(&r.d, &r.o);
+    }
+    assert_true((status(&r, EGRFW_DTC_WINDING_HOT) & EGRFW_DTC_TNCTOC) == 0u);
+    assert_true((status(&r, EGRFW_DTC_BRIDGE_HOT) & EGRFW_DTC_TNCTOC) == 0u);
+    assert_true((status(&r, EGRFW_DTC_VBAT_HIGH) & EGRFW_DTC_TNCTOC) != 0u);
+    /* cleaning: requested, but no performance part runs */
+    rig_init(&r);
+    egrfw_diag_request_cleaning(&r.d);
+    r.o.parts = (uint8_t)(EGRFW_DIAG_PARTS & ~EGRFW_DIAG_PART_PERF);
+    for (int k = 0; k < 500; k++) {
+        egrfw_diag_step(&r.d, &r.o);
+        assert_int_equal(r.d.out.clean_active, 0u);
+    }
+    r.o.parts = EGRFW_DIAG_PART_PERF;
+    egrfw_diag_step(&r.d, &r.o);
+    assert_int_equal(r.d.out.clean_active, 1u);
+}
+
+/* the position controller's friction at its drift bound: the sticking monitor fails (a
+ * warning: control goes on) */
+static void test_diag_drift_is_sticking(void **state)
+{
+    rig_t r;
+    (void)state;
+    rig_init(&r);
+    rig_run(&r, WARM);
+    assert_true((status(&r, EGRFW_DTC_STICKING) & EGRFW_DTC_TF) == 0u);
+    egrfw_diag_drift(&r.d, 1u);
+    rig_run(&r, 100);
+    assert_true((status(&r, EGRFW_DTC_STICKING) & EGRFW_DTC_TF) != 0u);
+    assert_int_equal(r.d.out.reaction, EGRFW_REACT_RUN);
+}
+
+/* the freeing retry: the reaction follows it in the tick it starts and in the tick it ends */
+static void test_diag_retry_reaction_in_its_tick(void **state)
+{
+    rig_t r;
+    int started = 0, ended = 0;
+    (void)state;
+    rig_init(&r);
+    rig_run(&r, WARM);
+    r.o.setpoint_pct = 80.0f;
+    r.v = 1.95f;
+    for (int k = 0; k < SECOND && r.d.out.reaction != EGRFW_REACT_OFF; k++) {
+        const uint8_t was = r.d.jam.phase;
+        rig_tick(&r);
+        if (was == EGRFW_JAM_IDLE && r.d.jam.phase != EGRFW_JAM_IDLE) {
+            assert_int_equal(r.d.out.reaction, EGRFW_REACT_RETRY);
+            started++;
+        }
+        if (was != EGRFW_JAM_IDLE && r.d.jam.phase == EGRFW_JAM_IDLE) {
+            assert_int_not_equal(r.d.out.reaction, EGRFW_REACT_RETRY);
+            ended++;
+        }
+    }
+    assert_true(started > 0 && ended > 0);
 }
 
 int main(void)
@@ -607,6 +940,15 @@ int main(void)
         cmocka_unit_test(test_diag_edges),
         cmocka_unit_test(test_diag_jam_open_and_current_mode),
         cmocka_unit_test(test_diag_position_stuck_while_moving),
+        cmocka_unit_test(test_diag_init_frame_and_limit_edges),
+        cmocka_unit_test(test_diag_init_is_a_clean_start),
+        cmocka_unit_test(test_diag_reset_is_a_fresh_start),
+        cmocka_unit_test(test_diag_new_cycle_reports_afresh),
+        cmocka_unit_test(test_diag_confirmed_bits),
+        cmocka_unit_test(test_diag_thermal_mean_current),
+        cmocka_unit_test(test_diag_parts_in_their_own_ticks),
+        cmocka_unit_test(test_diag_drift_is_sticking),
+        cmocka_unit_test(test_diag_retry_reaction_in_its_tick),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
