@@ -867,19 +867,25 @@ static void test_elecmon_frame_nonfinite_among_n(void **state)
     assert_int_equal(m.count, N);
     {
         const float i_filt = m.i_filt_A, i_model = m.i_model_A, r_filt = m.r_filt_A;
-        egrfw_elecmon_step(&m, &p.o, 1u);
+        assert_int_equal(egrfw_elecmon_step(&m, &p.o, 1u), 0u);  /* not judged */
         assert_true(m.i_filt_A == i_filt && m.i_model_A == i_model && m.r_filt_A == r_filt);
     }
     assert_int_equal(m.sensor.count, before);
     assert_int_equal(m.count, 0u);
-    /* ... as does a partial step (the filters and the model stand) */
+    /* a whole finite step is judged */
+    for (unsigned k = 0u; k < N; k++) {
+        plant_step(&p, 0.5f);
+        egrfw_elecmon_sample(&m, &p.o);
+    }
+    assert_int_equal(egrfw_elecmon_step(&m, &p.o, 1u), 1u);
+    /* a partial step judges nothing either (the filters and the model stand) */
     for (unsigned k = 0u; k < N - 1u; k++) {
         plant_step(&p, 0.5f);
         egrfw_elecmon_sample(&m, &p.o);
     }
     {
         const float i_filt = m.i_filt_A, i_model = m.i_model_A, r_filt = m.r_filt_A;
-        egrfw_elecmon_step(&m, &p.o, 1u);
+        assert_int_equal(egrfw_elecmon_step(&m, &p.o, 1u), 0u);  /* not judged */
         assert_true(m.i_filt_A == i_filt && m.i_model_A == i_model && m.r_filt_A == r_filt);
     }
 }
