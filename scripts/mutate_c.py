@@ -233,7 +233,7 @@ def check_unique(todo: list[Mutant], equivalents: dict[tuple[str, str, str], str
             raise SystemExit(f"{name}: '{before}' is in the file more than once: say which ({name}@1, @2 ...)")
 
 
-def main() -> int:
+def parse_args() -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--files", nargs="*", default=None, help="firmware/src file names (default: all)")
     ap.add_argument("--since", default=None, help="only lines changed since this git revision")
@@ -246,8 +246,11 @@ def main() -> int:
     ap.add_argument("--equivalents", type=Path, default=ROOT / "scripts" / "mutate_c_equivalents.txt",
                     help="the list of proven equivalent mutants")  # fmt: skip
     ap.add_argument("--min", type=float, default=90.0, help="the kill rate, %%, below which the exit status is 1")
-    a = ap.parse_args()
-    files = [SRC / f for f in a.files] if a.files else sorted(SRC.glob("*.c"))
+    return ap.parse_args()
+
+
+def plan(a: argparse.Namespace, files: list[Path]) -> tuple[list[Mutant], dict[str, list[int]], int]:
+    """The mutants to run (the listed equivalents taken out and counted per file), with stale entries said."""
     rules = set(a.rules.split(",")) if a.rules else None
     todo = []
     for f in files:
@@ -256,34 +259,51 @@ def main() -> int:
     equivalents = read_equivalents(a.equivalents)
     check_unique(todo, equivalents)
     reasons = {normal(k): v for k, v in equivalents.items()}
-    used = {equivalent_key(m) for m in todo if equivalent_key(m) in reasons}
     per_file: dict[str, list[int]] = {}
     for m in todo:
         per_file.setdefault(m.file.name, [0, 0, 0])[2] += equivalent_key(m) in reasons
-    todo = [m for m in todo if equivalent_key(m) not in reasons]
     n_eq = sum(s[2] for s in per_file.values())
-    print(f"{len(todo) + n_eq} mutants in {len(files)} files, {n_eq} of them listed as equivalent (not run)")
-    names = {f.name for f in files}
-    for key in sorted(set(reasons) - used):
-        if key[0].split("@")[0] in names and a.since is None and rules is None:
+    print(f"{len(todo)} mutants in {len(files)} files, {n_eq} of them listed as equivalent (not run)")
+    if a.since is None and rules is None:
+        say_stale(reasons, {equivalent_key(m) for m in todo}, {f.name for f in files})
+    return [m for m in todo if equivalent_key(m) not in reasons], per_file, n_eq
+
+
+def say_stale(reasons: dict, keys: set, names: set[str]) -> None:
+    """The listed equivalents of these files that match no mutant (the code changed under them)."""
+    for key in sorted(set(reasons) - keys):
+        if key[0].split("@")[0] in names:
             print(f"  stale equivalent (no such mutant): {' | '.join(key)}")
-    only = set(a.tests) if a.tests else None
+
+
+def run_mutant(b: Build, m: Mutant, a: argparse.Namespace, only: set[str] | None) -> bool | None:
+    """True: the mutant survived; False: killed; None: it did not compile."""
+    text = m.file.read_text().splitlines(keepends=True)
+    text[m.line - 1] = m.after + "\n"
+    obj = b.fw[m.file]
+    if not b.compile(m.file, obj, "".join(text)):
+        b.compile(m.file, obj)
+        return None
+    alive = b.survives(m.file, a.timeout, only)
+    b.compile(m.file, obj)  # back to the original
+    if alive and a.pytest:
+        alive = pytest_survives(m, a.pytest)
+    return alive
+
+
+def run_all(
+    todo: list[Mutant], per_file: dict[str, list[int]], a: argparse.Namespace, only: set[str] | None
+) -> tuple[int, list[Mutant], int]:
+    """Every mutant built and tested; the per-file counts updated. Returns (killed, survivors, stillborn)."""
     killed, survived, stillborn = 0, [], 0
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as d:
         b = Build(Path(d))
         for n, m in enumerate(todo, 1):
-            text = m.file.read_text().splitlines(keepends=True)
-            text[m.line - 1] = m.after + "\n"
-            obj = b.fw[m.file]
-            if not b.compile(m.file, obj, "".join(text)):
+            alive = run_mutant(b, m, a, only)
+            if alive is None:
                 stillborn += 1
-                b.compile(m.file, obj)
                 continue
-            alive = b.survives(m.file, a.timeout, only)
-            b.compile(m.file, obj)  # back to the original
-            if alive and a.pytest:
-                alive = pytest_survives(m, a.pytest)
             stat = per_file[m.file.name]
             stat[1] += 1
             if alive:
@@ -294,6 +314,15 @@ def main() -> int:
             if n % 25 == 0:
                 print(f"  {n}/{len(todo)} done, {killed} killed, {len(survived)} alive, {time.perf_counter() - t0:.0f} s",
                       flush=True)  # fmt: skip
+    return killed, survived, stillborn
+
+
+def main() -> int:
+    a = parse_args()
+    files = [SRC / f for f in a.files] if a.files else sorted(SRC.glob("*.c"))
+    todo, per_file, n_eq = plan(a, files)
+    only = set(a.tests) if a.tests else None
+    killed, survived, stillborn = run_all(todo, per_file, a, only)
     total = killed + len(survived)
     rate = 100.0 * killed / total if total else 100.0
     for name, (k, t, e) in sorted(per_file.items()):
