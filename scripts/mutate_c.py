@@ -83,6 +83,28 @@ def code_part(line: str) -> str:
     return line.split("/*")[0].split("//")[0]
 
 
+def line_mutants(file: Path, k: int, line: str, nth: int) -> Iterator[Mutant]:
+    """The mutants of one line of code (its comment kept)."""
+    code = code_part(line)
+    rest = line[len(code) :]
+    for name, pat, rep in SWAPS:
+        for m in re.finditer(pat, code):
+            yield Mutant(file, k, name, line, code[: m.start()] + rep + code[m.end() :] + rest, nth)
+    for m in FLOAT.finditer(code):
+        v = float(m.group(1))
+        new = "1.0" if v == 0.0 else repr(v * 1.5)
+        yield Mutant(file, k, "const", line, code[: m.start()] + new + "f" + code[m.end() :] + rest, nth)
+    for m in UINT.finditer(code):
+        v = int(m.group(1))
+        yield Mutant(file, k, "const", line, code[: m.start()] + f"{v + 1}u" + code[m.end() :] + rest, nth)
+    if STATEMENT.match(code) and not re.match(r"^\s*(return|const|static|float|int|uint|egrfw_\w+_t)\b", code):
+        yield Mutant(file, k, "delete", line, re.sub(r"\S.*", ";", line, count=1), nth)
+    m = IF.search(code.rstrip())
+    if m:
+        neg = f"{m.group(1)} (!({m.group(2)})){m.group(3) or ''}"
+        yield Mutant(file, k, "negate", line, code[: m.start()] + neg + rest, nth)
+
+
 def mutants_of(file: Path, lines_only: set[int] | None) -> Iterator[Mutant]:
     in_comment = False
     seen: dict[str, int] = {}
@@ -96,26 +118,8 @@ def mutants_of(file: Path, lines_only: set[int] | None) -> Iterator[Mutant]:
             in_comment = False
         if starts or stripped.startswith(("#", "*", "/*", "//")) or not stripped:
             continue
-        if lines_only is not None and k not in lines_only:
-            continue
-        code = code_part(line)
-        rest = line[len(code) :]
-        for name, pat, rep in SWAPS:
-            for m in re.finditer(pat, code):
-                yield Mutant(file, k, name, line, code[: m.start()] + rep + code[m.end() :] + rest, nth)
-        for m in FLOAT.finditer(code):
-            v = float(m.group(1))
-            new = "1.0" if v == 0.0 else repr(v * 1.5)
-            yield Mutant(file, k, "const", line, code[: m.start()] + new + "f" + code[m.end() :] + rest, nth)
-        for m in UINT.finditer(code):
-            v = int(m.group(1))
-            yield Mutant(file, k, "const", line, code[: m.start()] + f"{v + 1}u" + code[m.end() :] + rest, nth)
-        if STATEMENT.match(code) and not re.match(r"^\s*(return|const|static|float|int|uint|egrfw_\w+_t)\b", code):
-            yield Mutant(file, k, "delete", line, re.sub(r"\S.*", ";", line, count=1), nth)
-        m = IF.search(code.rstrip())
-        if m:
-            neg = f"{m.group(1)} (!({m.group(2)})){m.group(3) or ''}"
-            yield Mutant(file, k, "negate", line, code[: m.start()] + neg + rest, nth)
+        if lines_only is None or k in lines_only:
+            yield from line_mutants(file, k, line, nth)
 
 
 def changed_lines(file: Path, rev: str) -> set[int]:
@@ -249,13 +253,19 @@ def parse_args() -> argparse.Namespace:
     return ap.parse_args()
 
 
+def collect(files: list[Path], since: str | None, rules: set[str] | None) -> list[Mutant]:
+    """Every mutant of the files (of their lines changed since `since`, of these rules)."""
+    todo = []
+    for f in files:
+        only = changed_lines(f, since) if since else None
+        todo += [m for m in mutants_of(f, only) if rules is None or m.rule in rules]
+    return todo
+
+
 def plan(a: argparse.Namespace, files: list[Path]) -> tuple[list[Mutant], dict[str, list[int]], int]:
     """The mutants to run (the listed equivalents taken out and counted per file), with stale entries said."""
     rules = set(a.rules.split(",")) if a.rules else None
-    todo = []
-    for f in files:
-        only = changed_lines(f, a.since) if a.since else None
-        todo += [m for m in mutants_of(f, only) if rules is None or m.rule in rules]
+    todo = collect(files, a.since, rules)
     equivalents = read_equivalents(a.equivalents)
     check_unique(todo, equivalents)
     reasons = {normal(k): v for k, v in equivalents.items()}

@@ -120,21 +120,33 @@ def test_every_fault_kind_is_in_the_campaign_with_the_firmwares_codes():
 # ------------------------------------------------------------------ a small campaign through the SIL
 
 
+def _assert_run_records(runs) -> None:
+    for r in runs:
+        for key in ("detected", "dtcs", "detection_s", "safe_state_after_s", "peak_true_current_after_fault_A",
+                    "energy_after_fault_J", "final_pct", "pass"):  # fmt: skip
+            assert key in r
+        assert r["energy_after_fault_J"] >= 0.0
+
+
+def _assert_detected_in_time(runs) -> None:
+    for r in runs:
+        assert r["detected"] and r["detection_s"] <= 0.010 and r["safe_state_after_s"] is not None
+
+
+def _assert_not_detected(runs) -> None:
+    for r in runs:
+        assert r["detected"] is False and not r["pass"]
+
+
 def test_a_small_campaign_detects_what_it_can_and_reports_what_it_cannot(valve):
     """pos_open (the range check: P0406 within 10 ms) and an offset of 0.3 % of stroke, which no
     monitor can see (the valve simply holds 0.3 % off): it must show as not detected."""
     tiny = cp.Case("pos_offset_tiny", "pos_offset", 0.3, "position", ("P1409",), "off", "0.3 % offset")
     res = cp.run_campaign([valve], ["precision"], [POS_OPEN, tiny], ["move", "hold"])
     assert [r["case"] for r in res["runs"]] == ["pos_open", "pos_open", "pos_offset_tiny", "pos_offset_tiny"]
-    for r in res["runs"]:
-        for key in ("detected", "dtcs", "detection_s", "safe_state_after_s", "peak_true_current_after_fault_A",
-                    "energy_after_fault_J", "final_pct", "pass"):  # fmt: skip
-            assert key in r
-    opened = [r for r in res["runs"] if r["case"] == "pos_open"]
-    assert all(r["detected"] and r["detection_s"] <= 0.010 and r["safe_state_after_s"] is not None for r in opened)
-    assert all(r["energy_after_fault_J"] >= 0.0 for r in res["runs"])
-    tiny_runs = [r for r in res["runs"] if r["case"] == "pos_offset_tiny"]
-    assert all(r["detected"] is False and not r["pass"] for r in tiny_runs)
+    _assert_run_records(res["runs"])
+    _assert_detected_in_time(r for r in res["runs"] if r["case"] == "pos_open")
+    _assert_not_detected(r for r in res["runs"] if r["case"] == "pos_offset_tiny")
     s = res["summary"]
     assert s["runs"] == 4 and s["detected"] == 2 and s["by_case"]["pos_offset_tiny"]["detection_rate"] == 0.0
     table = cp.markdown(res)
